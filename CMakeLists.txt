@@ -8,6 +8,7 @@ else()
   set(HENAV_MASTER_PROJECT OFF)
 endif()
 
+
 include(GNUInstallDirs)
 include(cmake/HenavOptions.cmake)
 include(cmake/HenavWarnings.cmake)
@@ -32,7 +33,7 @@ add_subdirectory(src/sim)
 add_library(henav_all INTERFACE)
 add_library(henav::henav ALIAS henav_all)
 set_target_properties(henav_all PROPERTIES EXPORT_NAME henav)
-target_link_libraries(henav_all INTERFACE henav::core)
+target_link_libraries(henav_all INTERFACE henav::core henav::map henav::sim)
 
 if(HENAV_BUILD_CLI)
   add_subdirectory(src/cli)

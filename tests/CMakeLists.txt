@@ -16,4 +16,6 @@ add_subdirectory(unit/core)
 add_subdirectory(unit/map)
 add_subdirectory(unit/sim)
 add_subdirectory(integration)
-add_subdirectory(package)
+include(package.cmake)
+include(headers.cmake)
+

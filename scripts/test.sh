@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Install what is missing, build henav with its tests, and run them.
+#   scripts/test.sh               Release build in ./build, the default ctest suite (all but `slow`)
+#   scripts/test.sh --sanitize    Clang 14, ASan + UBSan, shared libraries, unit tests, in ./build-asan
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs="$(nproc)"
+if [[ "${1:-}" == "--sanitize" ]]; then
+  ./scripts/install-deps.sh --with-clang
+  cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+        -DHENAV_SANITIZE="address;undefined" -DBUILD_SHARED_LIBS=ON \
+        -DHENAV_BUILD_BENCHMARKS=OFF -DHENAV_BUILD_CLI=ON >/dev/null
+  cmake --build build-asan -j"$jobs"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest --test-dir build-asan -L unit --output-on-failure -j"$jobs"
+else
+  ./scripts/install-deps.sh
+  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build build -j"$jobs"
+  ctest --test-dir build -LE slow --output-on-failure -j"$jobs"
+fi

@@ -1,0 +1,26 @@
+#pragma once
+// Shared pieces of the henav subcommands: the world choice and the exit codes of docs/cli.md.
+#include <map>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "henav/sim/world.hpp"
+
+namespace henav::cli {
+
+enum ExitCode : int { kOk = 0, kInternal = 1, kInvalidInput = 2, kNotSuccessful = 3 };
+
+struct WorldChoice {
+  std::string name = "room";
+  std::uint64_t seed = 1;
+  sim::WorldKind kind() const;
+};
+
+// Adds `--world` (room|corridor|forest) and `--seed` to a subcommand.
+void add_world_options(CLI::App& app, WorldChoice& world);
+
+void add_demo_command(CLI::App& app);
+void add_world_command(CLI::App& app);
+
+}  // namespace henav::cli
