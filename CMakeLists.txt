@@ -25,15 +25,22 @@ endif()
 
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/henav/version.hpp @ONLY)
 
+# Components in dependency order (core <- ssc; core <- map <- plan <- sim). A component's
+# CMakeLists creates its target only once it has content.
 add_subdirectory(src/core)
+add_subdirectory(src/ssc)
 add_subdirectory(src/map)
+add_subdirectory(src/plan)
 add_subdirectory(src/sim)
 
-# Umbrella target: everything that exists so far.
+# Umbrella target: every component that exists.
 add_library(henav_all INTERFACE)
 add_library(henav::henav ALIAS henav_all)
 set_target_properties(henav_all PROPERTIES EXPORT_NAME henav)
-target_link_libraries(henav_all INTERFACE henav::core henav::map henav::sim)
+get_property(_henav_components GLOBAL PROPERTY HENAV_COMPONENTS)
+foreach(_c IN LISTS _henav_components)
+  target_link_libraries(henav_all INTERFACE henav::${_c})
+endforeach()
 
 if(HENAV_BUILD_CLI)
   add_subdirectory(src/cli)

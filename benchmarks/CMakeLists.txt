@@ -16,5 +16,7 @@ function(henav_add_benchmark name)
   endif()
 endfunction()
 
+add_subdirectory(ssc)
 add_subdirectory(map)
+add_subdirectory(plan)
 add_subdirectory(sim)

@@ -15,8 +15,6 @@ if(NOT TARGET fcl)
   message(FATAL_ERROR "henav: fcl target not found (Debian: apt-get install libfcl-dev)")
 endif()
 
-# The planner (a later component) needs NLopt; find_package(NLopt) resolves to the C config,
-# whose NLopt::nlopt target is enough for the header-only nlopt.hpp wrapper.
 
 if(HENAV_BUILD_CLI)
   find_package(CLI11 2.1 REQUIRED CONFIG)
@@ -37,4 +35,11 @@ if(HENAV_BUILD_BENCHMARKS)
   if(NOT TARGET benchmark::benchmark)
     message(FATAL_ERROR "henav: benchmark::benchmark not found (Debian: apt-get install libbenchmark-dev)")
   endif()
+endif()
+
+# NLopt for henav::plan. find_package(NLopt) resolves to the C config; its NLopt::nlopt target
+# is enough for the header-only nlopt.hpp wrapper (do not chase NLopt::nlopt_cxx).
+find_package(NLopt 2.7 REQUIRED CONFIG)
+if(NOT TARGET NLopt::nlopt)
+  message(FATAL_ERROR "henav: NLopt::nlopt not found (Debian: apt-get install libnlopt-dev libnlopt-cxx-dev)")
 endif()

@@ -1,0 +1,1 @@
+# Created with content by the issue that builds this component.
