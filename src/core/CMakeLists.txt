@@ -1,3 +1,3 @@
 henav_add_library(core
-  SOURCES error.cpp log.cpp assert.cpp
+  SOURCES error.cpp log.cpp assert.cpp crc32.cpp
   PUBLIC_DEPS Eigen3::Eigen)
