@@ -1,1 +1,10 @@
-# Created with content by the issue that builds this component.
+if(NOT TARGET henav_plan)
+  return()
+endif()
+set(HENAV_PLAN_BENCH_SOURCES "")
+foreach(area frontend backend planner)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
+endforeach()
+if(HENAV_PLAN_BENCH_SOURCES)
+  henav_add_benchmark(henav_plan_bench SOURCES ${HENAV_PLAN_BENCH_SOURCES} LIBS henav::plan henav::sim)
+endif()
