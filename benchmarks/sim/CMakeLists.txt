@@ -1,1 +1,3 @@
-# filled in by the benchmarks/sim work
+henav_add_benchmark(henav_sim_bench
+  SOURCES bench_sim.cpp
+  LIBS henav::sim)

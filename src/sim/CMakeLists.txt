@@ -1,1 +1,12 @@
-# filled in by the src/sim work
+henav_add_library(sim
+  SOURCES
+    rng.cpp
+    semantic.cpp
+    primitive.cpp
+    world.cpp
+    world_gen.cpp
+    depth_camera.cpp
+    png.cpp
+    svg.cpp
+  PUBLIC_DEPS henav::core
+  PRIVATE_DEPS fcl)
