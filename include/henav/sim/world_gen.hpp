@@ -81,7 +81,7 @@ struct HENAV_API ForestParams {
   double size_x = 20.0;
   double size_y = 20.0;
   double size_z = 5.0;
-  int trees = 120;
+  int trees = 200;  // occludes about two thirds of the above-floor view from the start (docs/sim.md)
   double trunk_radius_min = 0.1;
   double trunk_radius_max = 0.25;
   double trunk_height_min = 1.6;     // canopy centre height

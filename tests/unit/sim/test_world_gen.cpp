@@ -98,8 +98,8 @@ TEST(WorldGen, CorridorHasWallsRingsAndEnds) {
 TEST(WorldGen, ForestHasTrunksAndCanopies) {
   const WorldParams params;
   const World w = generate_world(WorldKind::Forest, 1);
-  EXPECT_EQ(count_class(w, SemanticClass::Trunk), 120);
-  EXPECT_EQ(count_class(w, SemanticClass::Canopy), 120);
+  EXPECT_EQ(count_class(w, SemanticClass::Trunk), 200);
+  EXPECT_EQ(count_class(w, SemanticClass::Canopy), 200);
   for (std::size_t i = 0; i + 1 < w.obstacles().size(); i += 2) {
     const Primitive& trunk = w.obstacles()[i];
     const Primitive& canopy = w.obstacles()[i + 1];
@@ -134,7 +134,7 @@ TEST(WorldGen, GoldenHashes) {
   // Pinned: the same seed must give this world on every machine and standard library.
   EXPECT_EQ(generate_world(WorldKind::Room, 42).hash(), 17764669339937333760ull);
   EXPECT_EQ(generate_world(WorldKind::Corridor, 42).hash(), 18142488186612934094ull);
-  EXPECT_EQ(generate_world(WorldKind::Forest, 42).hash(), 12337853127447133455ull);
+  EXPECT_EQ(generate_world(WorldKind::Forest, 42).hash(), 12052849714886112187ull);
 }
 
 TEST(WorldGen, ImpassableParamsRedrawThenThrow) {
