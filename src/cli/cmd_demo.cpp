@@ -24,7 +24,7 @@ namespace {
 struct DemoArgs {
   WorldChoice world;
   std::string out = "out";
-  int views = 8;
+  int views = 24;  // 15 degrees apart, so each cell is seen in several frames (log-odds need ~3 hits)
 };
 
 double median(std::vector<double> v) {

@@ -88,6 +88,8 @@ Status LocalMapOptions::validate() const {
     return Status::failure("LocalMapOptions.depth_max: must be finite and > depth_min >= 0");
   if (pixel_skip < 1) return Status::failure("LocalMapOptions.pixel_skip: must be >= 1");
   if (depth_margin < 0) return Status::failure("LocalMapOptions.depth_margin: must be >= 0");
+  if (!(floor_return_height >= 0.0) || !std::isfinite(floor_return_height))
+    return Status::failure("LocalMapOptions.floor_return_height: must be finite and >= 0");
   if (!(inflation_radius >= 0.0) || !std::isfinite(inflation_radius))
     return Status::failure("LocalMapOptions.inflation_radius: must be finite and >= 0");
   if (inflation_cells() > 15)
@@ -585,6 +587,9 @@ void LocalMap::raycast(const Eigen::Vector3d& origin, const Eigen::Vector3d& poi
     scale *= options_.max_ray_length / std::sqrt(len2);
     hit = false;
     ++stats.points_truncated;
+  } else if (point.z() < options_.floor_height + options_.floor_return_height) {
+    hit = false;
+    ++stats.points_floor;
   }
   // Window-local cell units: the window is [0, n) on each axis. a = ray end, b = sensor.
   double a[3], b[3];

@@ -53,6 +53,10 @@ struct LocalMapOptions {
   // Faster, but rays that meet do not share the rest of the way, so seen free space keeps
   // Unknown holes. Off by default: the planner and the metrics distinguish Unknown from Free.
   bool stop_at_cleared = false;
+  // Returns this close above the floor are the floor itself (the original simulator had no
+  // floor points; a real camera sees it): they clear the ray but mark no obstacle, since the
+  // floor is already blocked below floor_height. Obstacles lower than this are not mapped.
+  double floor_return_height = 0.05;  // m
 
   // Cube (Chebyshev) inflation, as EGO: ceil(radius / resolution) cells each way, so the
   // effective radius is rounded UP to whole cells (0.08 -> 1 cell = 0.1 m, 0.11 -> 2 cells).
@@ -72,6 +76,7 @@ struct FusionStats {
   std::size_t points_truncated = 0;  // longer than max_ray_length or no return: clear only
   std::size_t points_clipped = 0;    // end point outside the window: clipped, clear only
   std::size_t points_skipped = 0;    // too close, beyond depth filter, or ray outside window
+  std::size_t points_floor = 0;      // returns within floor_return_height of the floor: clear only
   std::size_t invalid_depths = 0;    // NaN, inf or negative depths
   std::size_t cells_updated = 0;     // distinct cells whose log-odds changed this frame
   double projection_ms = 0.0;

@@ -152,6 +152,23 @@ TEST(MapFusion, PointCloudWall) {
   EXPECT_EQ(map.state(Eigen::Vector3d(2.25, 0.02, 1.02)), CellState::Unknown);
 }
 
+TEST(MapFusion, FloorReturnsClearButMarkNothing) {
+  LocalMap map;
+  const Eigen::Vector3d origin(0.0, 0.0, 0.5);
+  std::vector<Eigen::Vector3d> floor_pts, low_box;
+  for (double x = 1.0; x <= 3.0; x += 0.05) floor_pts.emplace_back(x, 0.02, 0.01);
+  for (double z = 0.06; z <= 0.3; z += 0.05) low_box.emplace_back(2.03, -1.02, z);
+  FusionStats stats;
+  for (int i = 0; i < 5; ++i) {
+    stats = map.insert_point_cloud(floor_pts, origin);
+    map.insert_point_cloud(low_box, origin);
+  }
+  EXPECT_EQ(stats.points_floor, floor_pts.size());
+  for (const auto& p : floor_pts) EXPECT_EQ(map.state(p), CellState::Free) << p.transpose();
+  EXPECT_EQ(map.state(Eigen::Vector3d(2.05, -1.05, 0.25)), CellState::Occupied);
+  EXPECT_TRUE(map.is_occupied(Eigen::Vector3d(2.0, 0.0, -0.05)));  // below the floor stays blocked
+}
+
 TEST(MapFusion, NonFinitePointThrowsAndChangesNothing) {
   LocalMap map;
   std::vector<Eigen::Vector3d> pts = {{2.0, 0.0, 1.0}, {std::numeric_limits<double>::quiet_NaN(), 0.0, 1.0}};
