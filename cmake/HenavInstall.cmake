@@ -32,7 +32,8 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/henavConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/henavConfig.cmake ${PROJECT_BINARY_DIR}/henavConfigVersion.cmake
         DESTINATION ${HENAV_CMAKE_DIR})
 
-# pkg-config, with paths joined the way fmt does (absolute install dirs stay absolute).
+# pkg-config, with paths joined the way fmt does (absolute install dirs stay absolute). The
+# prefix is taken relative to the .pc file, which assumes the default lib/pkgconfig depth.
 if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
   set(HENAV_PC_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
 else()

@@ -26,3 +26,14 @@ set_tests_properties(package.unknown_component PROPERTIES
 henav_add_consumer_test(newer_minor_refused OPTIONS -DHENAV_TEST_VERSION=0.2)
 set_tests_properties(package.newer_minor_refused PROPERTIES
   PASS_REGULAR_EXPRESSION "The following configuration files were considered but not accepted")
+
+# Make/Meson users: compile and run the map consumer with only `pkg-config --cflags --libs henav`.
+find_program(HENAV_PKG_CONFIG pkg-config)
+if(HENAV_PKG_CONFIG)
+  add_test(NAME package.pkg_config
+           COMMAND ${CMAKE_COMMAND} -DPKG_CONFIG=${HENAV_PKG_CONFIG} -DSTAGE=${HENAV_STAGE}
+                   -DCXX=${CMAKE_CXX_COMPILER} -DSOURCE=${PROJECT_SOURCE_DIR}/tests/package/consumer_map.cpp
+                   -DOUT=${PROJECT_BINARY_DIR}/consumer-pkg-config
+                   -P ${PROJECT_SOURCE_DIR}/tests/package/pkg_config.cmake)
+  set_tests_properties(package.pkg_config PROPERTIES FIXTURES_REQUIRED henav_stage LABELS package)
+endif()
