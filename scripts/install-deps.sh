@@ -3,7 +3,8 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config
           libeigen3-dev liboctomap-dev libfcl-dev libnlopt-dev libnlopt-cxx-dev
-          libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev)
+          libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
+          python3-numpy)
 if [[ "${1:-}" == "--with-clang" ]]; then packages+=(clang-14 libclang-rt-14-dev); fi
 missing=()
 for p in "${packages[@]}"; do

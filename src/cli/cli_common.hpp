@@ -22,5 +22,6 @@ void add_world_options(CLI::App& app, WorldChoice& world);
 
 void add_demo_command(CLI::App& app);
 void add_world_command(CLI::App& app);
+void add_info_command(CLI::App& app);
 
 }  // namespace henav::cli

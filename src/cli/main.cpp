@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   version->callback([] { std::printf("henav %s\n", henav::kVersionString); });
   henav::cli::add_demo_command(app);
   henav::cli::add_world_command(app);
+  henav::cli::add_info_command(app);
 
   try {
     app.parse(argc, argv);

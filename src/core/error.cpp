@@ -11,6 +11,19 @@ std::string_view to_string(ErrorCode code) noexcept {
     case ErrorCode::ParseError: return "ParseError";
     case ErrorCode::Unsupported: return "Unsupported";
     case ErrorCode::Internal: return "Internal";
+    case ErrorCode::BadMagic: return "BadMagic";
+    case ErrorCode::ByteOrder: return "ByteOrder";
+    case ErrorCode::UnsupportedVersion: return "UnsupportedVersion";
+    case ErrorCode::Truncated: return "Truncated";
+    case ErrorCode::LimitExceeded: return "LimitExceeded";
+    case ErrorCode::Overflow: return "Overflow";
+    case ErrorCode::DuplicateName: return "DuplicateName";
+    case ErrorCode::BadDType: return "BadDType";
+    case ErrorCode::BadOffset: return "BadOffset";
+    case ErrorCode::ChecksumMismatch: return "ChecksumMismatch";
+    case ErrorCode::MissingTensor: return "MissingTensor";
+    case ErrorCode::ShapeMismatch: return "ShapeMismatch";
+    case ErrorCode::UnexpectedTensor: return "UnexpectedTensor";
   }
   return "Unknown";
 }

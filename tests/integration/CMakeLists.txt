@@ -19,3 +19,12 @@ add_test(NAME cli.demo
          COMMAND ${CMAKE_COMMAND} -DHENAV=$<TARGET_FILE:henav_cli> -DOUT=${_demo_out}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/demo.cmake)
 set_tests_properties(cli.demo PROPERTIES LABELS integration)
+
+# `henav info` on the committed weight fixture, and on damaged copies of it (exit code 2, named error).
+set(_fixture ${PROJECT_SOURCE_DIR}/tests/data/weights/python_fixture.hnw)
+add_test(NAME cli.info_fixture COMMAND henav_cli info ${_fixture} --verify)
+set_tests_properties(cli.info_fixture PROPERTIES LABELS integration PASS_REGULAR_EXPRESSION "henav.arch")
+add_test(NAME cli.info_damaged
+         COMMAND ${CMAKE_COMMAND} -DHENAV=$<TARGET_FILE:henav_cli> -DFIXTURE=${_fixture}
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/damaged -P ${CMAKE_CURRENT_SOURCE_DIR}/info_damaged.cmake)
+set_tests_properties(cli.info_damaged PROPERTIES LABELS integration)

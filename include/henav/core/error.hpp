@@ -17,6 +17,20 @@ enum class ErrorCode {
   ParseError,        // a file's contents are not in the expected format
   Unsupported,       // a valid request this build cannot serve
   Internal,          // a dependency failed in an unexpected way
+  // Weight file (docs/weights-format.md); the context names the byte offset and tensor.
+  BadMagic,          // not a henav weight file (or mangled by a text-mode transfer)
+  ByteOrder,         // the endianness mark is not little-endian
+  UnsupportedVersion,  // a newer major format version, or reserved bits this reader does not know
+  Truncated,         // the file or a section ends before the data it declares
+  LimitExceeded,     // a count or size above a hard limit or above the bytes remaining
+  Overflow,          // size arithmetic (elements x dtype size, offset + size) overflows
+  DuplicateName,     // two tensors or two metadata keys share a name
+  BadDType,          // an unknown dtype or value type, or the wrong dtype for a use
+  BadOffset,         // a misaligned, overlapping, out-of-range or inconsistent offset, or a hole
+  ChecksumMismatch,  // a CRC32 over the tables or a tensor's data does not match
+  MissingTensor,     // the model needs a tensor the file lacks
+  ShapeMismatch,     // a tensor's shape disagrees with the model or with its byte size
+  UnexpectedTensor,  // the file holds a tensor the model does not use (strict binding)
 };
 
 HENAV_API std::string_view to_string(ErrorCode code) noexcept;

@@ -25,7 +25,7 @@ TEST(Error, IsARuntimeError) {
 }
 
 TEST(Error, EveryCodeHasAName) {
-  for (int c = 0; c <= static_cast<int>(henav::ErrorCode::Internal); ++c) {
+  for (int c = 0; c <= static_cast<int>(henav::ErrorCode::UnexpectedTensor); ++c) {
     EXPECT_NE(henav::to_string(static_cast<henav::ErrorCode>(c)), "Unknown") << c;
   }
 }
