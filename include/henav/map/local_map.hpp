@@ -23,7 +23,7 @@
 namespace henav::map {
 
 // Defaults are HE-Nav's launch values (planner-spec.md §2.0) unless a comment says otherwise.
-struct LocalMapOptions {
+struct HENAV_API LocalMapOptions {
   double resolution = 0.1;  // m, HE-Nav / EGO
   // Window extent in metres (rounded up to whole bricks of 4 cells). 12.8 x 12.8 m centred on the robot
   // covers the original's 5.5 m local update range and 4.5 m rays with a 0.9 m margin; 3.2 m
