@@ -23,6 +23,9 @@ install(TARGETS henav_all EXPORT henav-umbrella-targets)
 install(EXPORT henav-umbrella-targets NAMESPACE henav::
         FILE henav-umbrella-targets.cmake DESTINATION ${HENAV_CMAKE_DIR})
 
+if(NOT DEFINED HENAV_SSC_USES_OPENMP)
+  set(HENAV_SSC_USES_OPENMP FALSE)
+endif()
 configure_package_config_file(cmake/henavConfig.cmake.in
   ${PROJECT_BINARY_DIR}/henavConfig.cmake
   INSTALL_DESTINATION ${HENAV_CMAKE_DIR})
@@ -50,5 +53,10 @@ foreach(component IN LISTS HENAV_COMPONENTS)
   set(HENAV_PC_LIBS "-lhenav_${component} ${HENAV_PC_LIBS}")
 endforeach()
 string(STRIP "${HENAV_PC_LIBS}" HENAV_PC_LIBS)
+# Static libraries carry their private dependencies: henav_ssc's OpenMP runtime.
+set(HENAV_PC_EXTRA_LIBS "")
+if(NOT BUILD_SHARED_LIBS AND HENAV_SSC_USES_OPENMP)
+  set(HENAV_PC_EXTRA_LIBS "-fopenmp")
+endif()
 configure_file(cmake/henav.pc.in ${PROJECT_BINARY_DIR}/henav.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/henav.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -31,4 +31,6 @@ if(_n GREATER 1)
     target_link_libraries(henav_ssc PRIVATE OpenMP::OpenMP_CXX)
     target_compile_definitions(henav_ssc PRIVATE HENAV_HAVE_OPENMP=1)
   endif()
+  # A static henav_ssc carries OpenMP in its link interface: the package config must find it.
+  set(HENAV_SSC_USES_OPENMP ${OpenMP_CXX_FOUND} CACHE INTERNAL "henav_ssc links OpenMP")
 endif()

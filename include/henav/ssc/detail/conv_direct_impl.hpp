@@ -1,0 +1,283 @@
+#pragma once
+// Internal: the direct stride-1 convolution on channel-blocked tensors, written once over a
+// SIMD traits class `T` and instantiated by each ISA file (conv2d_f32_avx512.cpp,
+// conv2d_f32_avx2.cpp) with that file's intrinsics. No intrinsics here, so the header stays
+// self-contained for any compiler flags. No stability promise.
+//
+// Scheme (oneDNN-style): the micro-kernel keeps OB output-channel blocks x PW consecutive
+// output pixels of one output row in registers, walks input-channel blocks x taps x the 16
+// input lanes, and per lane broadcasts one input value per pixel against OB weight vectors.
+// Pixels whose taps all lie inside the input run in full tiles; the few border pixels run
+// one at a time with the tap range clipped. Work items are (batch, output-channel group,
+// output row) and are split across threads with a static schedule, so each thread walks
+// neighbouring rows and reuses them from cache; the inner channel loop is never split.
+// Input channels are chunked so a chunk's weights stay in L2.
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+
+#include "henav/ssc/detail/conv_kernels.hpp"
+
+namespace henav::ssc::detail::conv_direct {
+
+inline constexpr int kB = kChannelBlock;
+
+// Register blocking only works if the accumulator arrays are fully unrolled early enough for
+// the compiler to keep them in registers (otherwise GCC spills them to the stack).
+#if defined(__clang__)
+#define HENAV_CONV_UNROLL _Pragma("clang loop unroll(full)")
+#elif defined(__GNUC__)
+#define HENAV_CONV_UNROLL _Pragma("GCC unroll 64")
+#else
+#define HENAV_CONV_UNROLL
+#endif
+
+struct Geometry {
+  const float* in;
+  float* out;
+  const float* w;
+  const float* bias;
+  std::int64_t in_cs, out_cs, in_ns, out_ns;  // channel-block and batch strides (floats)
+  int D, H, W, OD, OH, OW;
+  int cbi, cbo;
+  int kd, kh, kw, pd, ph, pw, dd, dh, dw;
+  std::int64_t w_ob;  // floats between the weights of consecutive output blocks
+  ActivationKind act;
+  float slope;
+};
+
+// One tile: output row (n, od, oh), pixels [ow0, ow0 + PW), output blocks [ob0, ob0 + OB),
+// input blocks [icb0, icb1), taps kx in [kx0, kx1). first: start from bias, else accumulate
+// onto the stored partial sums; last: apply the activation.
+template <class T, int OB, int PW>
+void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, int icb1,
+          int kx0, int kx1, bool first, bool last) noexcept {
+  using V = typename T::V;
+  constexpr int kVpb = T::kVecsPerBlock;  // vectors per 16-channel block
+  constexpr int kNv = OB * kVpb;
+  V acc[PW][kNv];
+  float* out = g.out + n * g.out_ns + ob0 * g.out_cs + (std::int64_t{od} * g.OH + oh) * g.OW * kB +
+               std::int64_t{ow0} * kB;
+  if (first) {
+    HENAV_CONV_UNROLL
+    for (int v = 0; v < kNv; ++v) {
+      const V b = T::load(g.bias + (ob0 + v / kVpb) * kB + (v % kVpb) * T::kLanes);
+      HENAV_CONV_UNROLL
+      for (int p = 0; p < PW; ++p) acc[p][v] = b;
+    }
+  } else {
+    HENAV_CONV_UNROLL
+    for (int p = 0; p < PW; ++p)
+      HENAV_CONV_UNROLL
+      for (int v = 0; v < kNv; ++v)
+        acc[p][v] = T::load(out + (v / kVpb) * g.out_cs + p * kB + (v % kVpb) * T::kLanes);
+  }
+  const int taps_hw = g.kh * g.kw;
+  for (int icb = icb0; icb < icb1; ++icb) {
+    const float* in_c = g.in + n * g.in_ns + icb * g.in_cs;
+    const float* w_c = g.w + (std::int64_t{ob0} * g.cbi + icb) * g.kd * taps_hw * kB * kB;
+    for (int kz = 0; kz < g.kd; ++kz) {
+      const int iz = od + kz * g.dd - g.pd;
+      if (iz < 0 || iz >= g.D) continue;
+      for (int ky = 0; ky < g.kh; ++ky) {
+        const int iy = oh + ky * g.dh - g.ph;
+        if (iy < 0 || iy >= g.H) continue;
+        const float* row = in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB;
+        const float* w_t = w_c + std::int64_t{(kz * g.kh + ky) * g.kw} * kB * kB;
+        for (int kx = kx0; kx < kx1; ++kx) {
+          const float* px = row + std::int64_t{ow0 + kx * g.dw - g.pw} * kB;
+          const float* wk = w_t + std::int64_t{kx} * kB * kB;
+          HENAV_CONV_UNROLL
+          for (int ci = 0; ci < kB; ++ci) {
+            V wv[kNv];
+            HENAV_CONV_UNROLL
+            for (int v = 0; v < kNv; ++v)
+              wv[v] = T::load(wk + (v / kVpb) * g.w_ob + ci * kB + (v % kVpb) * T::kLanes);
+            HENAV_CONV_UNROLL
+            for (int p = 0; p < PW; ++p) {
+              const V b = T::broadcast(px + p * kB + ci);
+              HENAV_CONV_UNROLL
+              for (int v = 0; v < kNv; ++v) acc[p][v] = T::fma(wv[v], b, acc[p][v]);
+            }
+          }
+        }
+      }
+    }
+  }
+  if (last) {
+    if (g.act == ActivationKind::Relu) {
+      HENAV_CONV_UNROLL
+      for (int p = 0; p < PW; ++p)
+        HENAV_CONV_UNROLL
+        for (int v = 0; v < kNv; ++v) acc[p][v] = T::relu(acc[p][v]);
+    } else if (g.act == ActivationKind::LeakyRelu) {
+      const V s = T::set1(g.slope);
+      HENAV_CONV_UNROLL
+      for (int p = 0; p < PW; ++p)
+        HENAV_CONV_UNROLL
+        for (int v = 0; v < kNv; ++v) acc[p][v] = T::leaky(acc[p][v], s);
+    }
+  }
+  HENAV_CONV_UNROLL
+  for (int p = 0; p < PW; ++p)
+    HENAV_CONV_UNROLL
+    for (int v = 0; v < kNv; ++v)
+      T::store(out + (v / kVpb) * g.out_cs + p * kB + (v % kVpb) * T::kLanes, acc[p][v]);
+}
+
+using TileFn = void (*)(const Geometry&, int, int, int, int, int, int, int, int, int, bool,
+                        bool) noexcept;
+
+template <class T, int OB, int... P>
+constexpr std::array<TileFn, sizeof...(P)> make_table(std::integer_sequence<int, P...>) {
+  return {&tile<T, OB, P + 1>...};
+}
+
+// Tile tables per OB, indexed by PW-1; T::pixels_for(OB) is the full-tile width.
+template <class T, int OB>
+struct Tiles {
+  static constexpr int kPw = T::pixels_for(OB);
+  static constexpr std::array<TileFn, kPw> kTable =
+      make_table<T, OB>(std::make_integer_sequence<int, kPw>{});
+};
+
+// ob in [1, T::kMaxOb], pw in [1, max_pixels(ob)].
+template <class T>
+TileFn tile_fn(int ob, int pw) noexcept {
+  const auto i = static_cast<std::size_t>(pw - 1);
+  if constexpr (T::kMaxOb >= 4) {
+    if (ob == 4) return Tiles<T, 4>::kTable[i];
+    if (ob == 3) return Tiles<T, 3>::kTable[i];
+  }
+  if (ob == 2) return Tiles<T, 2>::kTable[i];
+  return Tiles<T, 1>::kTable[i];
+}
+
+template <class T>
+int max_pixels(int ob) noexcept {
+  if constexpr (T::kMaxOb >= 4) {
+    if (ob == 4) return Tiles<T, 4>::kPw;
+    if (ob == 3) return Tiles<T, 3>::kPw;
+  }
+  if (ob == 2) return Tiles<T, 2>::kPw;
+  return Tiles<T, 1>::kPw;
+}
+
+// One output row of one output-channel group, all input chunks.
+template <class T>
+void row(const Geometry& g, int n, int od, int oh, int ob0, int ob, int chunk) noexcept {
+  const int pw_max = max_pixels<T>(ob);
+  // Interior pixels: every kx tap lands inside [0, W).
+  const int span = (g.kw - 1) * g.dw;
+  const int lo = std::min(g.OW, g.pw);
+  const int hi = std::max(lo, std::min(g.OW, g.W + g.pw - span));
+  for (int icb0 = 0; icb0 < g.cbi; icb0 += chunk) {
+    const int icb1 = std::min(g.cbi, icb0 + chunk);
+    const bool first = icb0 == 0, last = icb1 == g.cbi;
+    auto edge = [&](int ow) {
+      // kx with 0 <= ow - pw + kx*dw <= W-1
+      int kx0 = 0, kx1 = g.kw;
+      while (kx0 < g.kw && ow - g.pw + kx0 * g.dw < 0) ++kx0;
+      while (kx1 > kx0 && ow - g.pw + (kx1 - 1) * g.dw > g.W - 1) --kx1;
+      tile_fn<T>(ob, 1)(g, n, od, oh, ow, ob0, icb0, icb1, kx0, kx1, first, last);
+    };
+    for (int ow = 0; ow < lo; ++ow) edge(ow);
+    for (int ow = lo; ow < hi; ow += pw_max) {
+      const int pw = std::min(pw_max, hi - ow);
+      tile_fn<T>(ob, pw)(g, n, od, oh, ow, ob0, icb0, icb1, 0, g.kw, first, last);
+    }
+    for (int ow = hi; ow < g.OW; ++ow) edge(ow);
+  }
+}
+
+template <class T>
+void run(const ConvProblem& p, const TensorView& in, const TensorView& out,
+         int threads) noexcept {
+  const Shape is = in.shape(), os = out.shape();
+  Geometry g{};
+  g.in = in.data();
+  g.out = out.data();
+  g.w = p.packed;
+  g.bias = p.packed_bias;
+  g.in_cs = in.cstride();
+  g.out_cs = out.cstride();
+  g.in_ns = in.nstride();
+  g.out_ns = out.nstride();
+  g.D = is.d, g.H = is.h, g.W = is.w;
+  g.OD = os.d, g.OH = os.h, g.OW = os.w;
+  g.cbi = in.channel_blocks();
+  g.cbo = out.channel_blocks();
+  g.kd = p.kd, g.kh = p.kh, g.kw = p.kw;
+  g.pd = p.pd, g.ph = p.ph, g.pw = p.pw;
+  g.dd = p.dd, g.dh = p.dh, g.dw = p.dw;
+  g.w_ob = std::int64_t{g.cbi} * p.taps() * kB * kB;
+  g.act = p.act.kind;
+  g.slope = p.act.slope;
+
+  // 1x1 with dense rows: one long row per plane, so short rows waste no tail tiles.
+  if (p.taps() == 1 && p.pd == 0 && p.ph == 0 && p.pw == 0) {
+    g.W = g.OW = is.d * is.h * is.w;
+    g.D = g.OD = g.H = g.OH = 1;
+  }
+  constexpr int kMaxOb = T::kMaxOb;
+  const int groups = (g.cbo + kMaxOb - 1) / kMaxOb;
+  // The weights of one input chunk (all taps, one output group) should stay well inside L2.
+  const std::int64_t per_icb =
+      std::int64_t{p.taps()} * kB * kB * kMaxOb * static_cast<std::int64_t>(sizeof(float));
+  const int chunk = static_cast<int>(std::max<std::int64_t>(1, (256 * 1024) / per_icb));
+
+  // A long single row (1x1) is split into segments so both threads get work.
+  const int seg = g.OH == 1 && g.OD == 1 ? std::max(1, std::min(g.OW, 1024)) : g.OW;
+  const int segs = (g.OW + seg - 1) / seg;
+  const std::int64_t items = std::int64_t{is.n} * groups * g.OD * g.OH * segs;
+  // Item order: for 1x1 segments the output groups are innermost, so one input segment is
+  // read from L2 by every group instead of streaming the whole input from DRAM per group.
+  auto work = [&](std::int64_t it) {
+    std::int64_t r = it;
+    int s = 0, grp = 0;
+    if (segs > 1) {
+      grp = static_cast<int>(r % groups);
+      r /= groups;
+      s = static_cast<int>(r % segs);
+      r /= segs;
+    } else {
+      s = 0;
+    }
+    const int oh = static_cast<int>(r % g.OH);
+    r /= g.OH;
+    const int od = static_cast<int>(r % g.OD);
+    r /= g.OD;
+    if (segs == 1) {
+      grp = static_cast<int>(r % groups);
+      r /= groups;
+    }
+    const int n = static_cast<int>(r);
+    const int ob0 = grp * kMaxOb;
+    const int ob = std::min(kMaxOb, g.cbo - ob0);
+    if (segs == 1) {
+      row<T>(g, n, od, oh, ob0, ob, chunk);
+    } else {
+      // Segment of a flattened 1x1 plane: no borders, so only full and tail tiles.
+      const int pw_max = max_pixels<T>(ob);
+      const int x0 = s * seg, x1 = std::min(g.OW, x0 + seg);
+      for (int icb0 = 0; icb0 < g.cbi; icb0 += chunk) {
+        const int icb1 = std::min(g.cbi, icb0 + chunk);
+        for (int ow = x0; ow < x1; ow += pw_max) {
+          const int pw = std::min(pw_max, x1 - ow);
+          tile_fn<T>(ob, pw)(g, n, 0, 0, ow, ob0, icb0, icb1, 0, 1, icb0 == 0, icb1 == g.cbi);
+        }
+      }
+    }
+  };
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+  for (std::int64_t it = 0; it < items; ++it) work(it);
+#else
+  (void)threads;
+  for (std::int64_t it = 0; it < items; ++it) work(it);
+#endif
+}
+
+}  // namespace henav::ssc::detail::conv_direct

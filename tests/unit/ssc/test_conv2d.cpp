@@ -1,0 +1,247 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "henav/core/error.hpp"
+#include "henav/ssc/ops/conv2d.hpp"
+#include "unit/ssc/shape_tables.hpp"
+
+namespace {
+
+using namespace henav::ssc;
+using henav::ssc::testing::Conv2dCase;
+using henav::ssc::testing::DenseBuffer;
+
+// Every optimised variant this CPU can run, plus the reference on the blocked layout.
+struct Variant {
+  Isa isa;
+  const char* expected;
+};
+std::vector<Variant> blocked_variants(bool include_ref) {
+  std::vector<Variant> v;
+  if (detect_isa() >= Isa::Avx512) v.push_back({Isa::Avx512, "conv_f32_avx512_direct"});
+  if (detect_isa() >= Isa::Avx2) v.push_back({Isa::Avx2, "conv_f32_avx2_direct"});
+  if (include_ref) v.push_back({Isa::Scalar, "conv_f32_ref"});
+  return v;
+}
+
+constexpr double kRelTol = 1e-4;  // max-abs relative to the output scale
+constexpr double kNmseTol = 1e-9;
+
+class Conv2dShapes : public ::testing::TestWithParam<Conv2dCase> {};
+
+TEST_P(Conv2dShapes, VariantsMatchReference) {
+  const Conv2dCase c = GetParam();
+  const std::uint32_t seed = henav::ssc::testing::test_seed();
+  SCOPED_TRACE(::testing::Message() << "HENAV_TEST_SEED=" << seed << " case=" << c.name);
+  std::mt19937 rng(seed);
+  const int k = c.kernel;
+  const float wscale = 1.0f / std::sqrt(static_cast<float>(c.cin * k * k));
+  const auto acts = {Activation::none(), Activation::relu(), Activation::leaky_relu(0.01f)};
+  int act_i = 0;
+  for (const Activation act : acts) {
+    SCOPED_TRACE(::testing::Message() << "activation=" << to_string(act.kind));
+    // The big real-shape cases only run with one activation to keep the suite fast.
+    if (c.cin * c.cout * c.h * c.w > 20'000'000 && act_i++ > 0) break;
+    Conv2dParams p;
+    p.in_channels = c.cin;
+    p.out_channels = c.cout;
+    p.kernel = k;
+    p.padding = c.padding;
+    p.dilation = c.dilation;
+    p.activation = act;
+    auto w = henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout) * c.cin * k * k, rng,
+                                               -wscale, wscale);
+    auto b = henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout), rng);
+    Conv2d conv = Conv2d::create(p, w, b);
+    const Shape is{1, c.cin, 1, c.h, c.w};
+    const Shape os = conv.output_shape(is);
+
+    DenseBuffer in(Layout::Nchw, is), ref(Layout::Nchw, os);
+    henav::ssc::testing::fill_random(in.view, rng);
+    Context rctx;
+    rctx.force_reference = true;
+    conv.prepare(rctx, in.view, ref.view);
+    EXPECT_STREQ(conv.variant(), "conv_f32_ref");
+    conv.run();
+
+    DenseBuffer bin(Layout::Nc16hw, is);
+    reorder(in.view, bin.view);
+    const bool small = std::int64_t{c.cin} * c.cout * c.h * c.w * k * k < 3'000'000;
+    for (const Variant& v : blocked_variants(small)) {
+      for (int threads : {1, 2}) {
+        SCOPED_TRACE(::testing::Message() << "isa=" << to_string(v.isa) << " threads=" << threads);
+        DenseBuffer bout(Layout::Nc16hw, os);
+        henav::ssc::fill(bout.view, std::numeric_limits<float>::quiet_NaN());
+        Context ctx;
+        ctx.max_isa = v.isa;
+        ctx.threads = threads;
+        conv.prepare(ctx, bin.view, bout.view);
+        EXPECT_STREQ(conv.variant(), v.expected);
+        conv.run();
+        const auto e = henav::ssc::testing::compare(ref.view, bout.view);
+        EXPECT_EQ(e.nonfinite, 0) << e.str();
+        EXPECT_LE(e.max_abs, kRelTol * std::max(1.0, e.scale)) << e.str();
+        EXPECT_LE(e.nmse, kNmseTol) << e.str();
+        EXPECT_TRUE(henav::ssc::testing::padding_is_zero(bout.view));
+        if (v.isa == Isa::Scalar) break;  // the reference ignores threads
+      }
+    }
+  }
+}
+
+std::vector<Conv2dCase> unit_cases() {
+  std::vector<Conv2dCase> out;
+  for (const auto& c : henav::ssc::testing::conv2d_cases())
+    if (!c.large) out.push_back(c);
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Table, Conv2dShapes, ::testing::ValuesIn(unit_cases()),
+                         [](const ::testing::TestParamInfo<Conv2dCase>& i) { return std::string(i.param.name); });
+
+TEST(Conv2d, HandComputed3x3) {
+  // in = 1..9 (3x3), all-ones kernel, bias 0.5, pad 1: each output is the sum of its 3x3
+  // neighbourhood plus 0.5.
+  const float expect[9] = {12.5f, 21.5f, 16.5f, 27.5f, 45.5f, 33.5f, 24.5f, 39.5f, 28.5f};
+  Conv2dParams p;
+  p.in_channels = 1;
+  p.out_channels = 1;
+  Conv2d conv = Conv2d::create(p, std::vector<float>(9, 1.0f), {0.5f});
+  DenseBuffer in(Layout::Nchw, {1, 1, 1, 3, 3}), out(Layout::Nchw, {1, 1, 1, 3, 3});
+  for (int i = 0; i < 9; ++i) in.data[static_cast<std::size_t>(i)] = static_cast<float>(i + 1);
+  conv.prepare(Context{}, in.view, out.view);
+  conv.run();
+  for (int i = 0; i < 9; ++i) EXPECT_FLOAT_EQ(out.data[static_cast<std::size_t>(i)], expect[i]) << i;
+  DenseBuffer bin(Layout::Nc16hw, {1, 1, 1, 3, 3}), bout(Layout::Nc16hw, {1, 1, 1, 3, 3});
+  reorder(in.view, bin.view);
+  for (const Variant& v : blocked_variants(true)) {
+    Context ctx;
+    ctx.max_isa = v.isa;
+    conv.prepare(ctx, bin.view, bout.view);
+    conv.run();
+    for (int i = 0; i < 9; ++i)
+      EXPECT_FLOAT_EQ(bout.view.at(0, 0, 0, i / 3, i % 3), expect[i]) << to_string(v.isa) << " " << i;
+  }
+}
+
+TEST(Conv2d, FoldedBatchNormMatchesExplicit) {
+  std::mt19937 rng(henav::ssc::testing::test_seed());
+  Conv2dParams p;
+  p.in_channels = 5;
+  p.out_channels = 18;
+  p.activation = Activation::leaky_relu(0.01f);
+  auto w = henav::ssc::testing::random_vector(18 * 5 * 9, rng);
+  auto b = henav::ssc::testing::random_vector(18, rng);
+  BatchNormParams bn;
+  bn.gamma = henav::ssc::testing::random_vector(18, rng, 0.5f, 1.5f);
+  bn.beta = henav::ssc::testing::random_vector(18, rng);
+  bn.mean = henav::ssc::testing::random_vector(18, rng);
+  bn.var = henav::ssc::testing::random_vector(18, rng, 0.1f, 2.0f);
+  Conv2d folded = Conv2d::create(p, w, b, &bn);
+  Conv2dParams plain_p = p;
+  plain_p.activation = Activation::none();
+  Conv2d plain = Conv2d::create(plain_p, w, b);
+  const Shape s{1, 5, 1, 6, 7};
+  DenseBuffer in(Layout::Nchw, s), a(Layout::Nchw, {1, 18, 1, 6, 7}), r(Layout::Nchw, {1, 18, 1, 6, 7});
+  henav::ssc::testing::fill_random(in.view, rng);
+  folded.prepare(Context{}, in.view, a.view);
+  folded.run();
+  plain.prepare(Context{}, in.view, r.view);
+  plain.run();
+  for (int c = 0; c < 18; ++c)
+    for (int y = 0; y < 6; ++y)
+      for (int x = 0; x < 7; ++x) {
+        const float v = (r.view.at(0, c, 0, y, x) - bn.mean[static_cast<std::size_t>(c)]) /
+                            std::sqrt(bn.var[static_cast<std::size_t>(c)] + bn.eps) *
+                            bn.gamma[static_cast<std::size_t>(c)] + bn.beta[static_cast<std::size_t>(c)];
+        EXPECT_NEAR(a.view.at(0, c, 0, y, x), v > 0 ? v : 0.01f * v, 1e-5f);
+      }
+}
+
+TEST(Conv2d, RejectsBadParams) {
+  auto msg = [](const Conv2dParams& p) { return p.validate().message(); };
+  Conv2dParams p;
+  p.in_channels = 4;
+  p.out_channels = 4;
+  EXPECT_TRUE(p.validate().is_ok());
+  Conv2dParams q = p;
+  q.in_channels = 0;
+  EXPECT_NE(msg(q).find("in_channels"), std::string::npos);
+  q = p;
+  q.out_channels = -1;
+  EXPECT_NE(msg(q).find("out_channels"), std::string::npos);
+  q = p;
+  q.kernel = 2;
+  EXPECT_NE(msg(q).find("kernel"), std::string::npos);
+  q = p;
+  q.padding = 3;
+  EXPECT_NE(msg(q).find("padding"), std::string::npos);
+  q = p;
+  q.dilation = 0;
+  EXPECT_NE(msg(q).find("dilation"), std::string::npos);
+  q = p;
+  q.activation = Activation::sigmoid();
+  EXPECT_NE(msg(q).find("activation"), std::string::npos);
+  q = p;
+  q.activation = Activation::leaky_relu(-1.0f);
+  EXPECT_NE(msg(q).find("slope"), std::string::npos);
+  EXPECT_THROW(Conv2d::create(q, std::vector<float>(144), {}), henav::Error);
+  EXPECT_THROW(Conv2d::create(p, std::vector<float>(143), {}), henav::Error);
+  EXPECT_THROW(Conv2d::create(p, std::vector<float>(144), std::vector<float>(3)), henav::Error);
+}
+
+TEST(Conv2d, PrepareRejectsMismatchedTensors) {
+  Conv2dParams p;
+  p.in_channels = 4;
+  p.out_channels = 8;
+  Conv2d conv = Conv2d::create(p, std::vector<float>(8 * 4 * 9), {});
+  DenseBuffer in(Layout::Nc16hw, {1, 4, 1, 5, 5}), out(Layout::Nc16hw, {1, 8, 1, 5, 6});
+  try {
+    conv.prepare(Context{}, in.view, out.view);
+    FAIL() << "no throw";
+  } catch (const henav::Error& e) {
+    EXPECT_EQ(e.code(), henav::ErrorCode::InvalidArgument);
+    const std::string m = e.what();
+    EXPECT_NE(m.find("output"), std::string::npos) << m;
+    EXPECT_NE(m.find("[1, 8, 1, 5, 6]"), std::string::npos) << m;
+    EXPECT_NE(m.find("[1, 8, 1, 5, 5]"), std::string::npos) << m;
+  }
+  DenseBuffer wrong_c(Layout::Nc16hw, {1, 5, 1, 5, 5}), good(Layout::Nc16hw, {1, 8, 1, 5, 5});
+  EXPECT_THROW(conv.prepare(Context{}, wrong_c.view, good.view), henav::Error);
+  DenseBuffer plain(Layout::Nchw, {1, 8, 1, 5, 5});
+  EXPECT_THROW(conv.prepare(Context{}, in.view, plain.view), henav::Error);  // layouts differ
+  DenseBuffer vol(Layout::Nc16dhw, {1, 4, 2, 5, 5});
+  EXPECT_THROW(conv.prepare(Context{}, vol.view, good.view), henav::Error);
+  Context bad_ctx;
+  bad_ctx.threads = 0;
+  EXPECT_THROW(conv.prepare(bad_ctx, in.view, good.view), henav::Error);
+}
+
+TEST(Conv2d, ConsumesChannelSlicesOfOneBuffer) {
+  // U-Net concat as a layout: two producers write the halves of one blocked buffer and the
+  // consumer reads it whole; and a conv can read one half as a zero-copy slice.
+  std::mt19937 rng(henav::ssc::testing::test_seed());
+  const Shape whole{1, 48, 1, 7, 9};
+  DenseBuffer buf(Layout::Nc16hw, whole), plain(Layout::Nchw, whole);
+  henav::ssc::testing::fill_random(buf.view, rng);
+  reorder(buf.view, plain.view);
+  const TensorView hi = buf.view.channel_slice(16, 32);
+  Conv2dParams p;
+  p.in_channels = 32;
+  p.out_channels = 16;
+  auto w = henav::ssc::testing::random_vector(16 * 32 * 9, rng);
+  Conv2d conv = Conv2d::create(p, w, {});
+  DenseBuffer out(Layout::Nc16hw, {1, 16, 1, 7, 9}), ref(Layout::Nchw, {1, 16, 1, 7, 9});
+  conv.prepare(Context{}, hi, out.view);
+  conv.run();
+  Context rctx;
+  rctx.force_reference = true;
+  conv.prepare(rctx, plain.view.channel_slice(16, 32), ref.view);
+  conv.run();
+  const auto e = henav::ssc::testing::compare(ref.view, out.view);
+  EXPECT_LE(e.max_abs, 1e-4 * std::max(1.0, e.scale)) << e.str();
+}
+
+}  // namespace
