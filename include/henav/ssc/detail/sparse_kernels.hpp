@@ -1,0 +1,36 @@
+#pragma once
+// Internal kernel entry points of the sparse ops (no stability promise). Names follow
+// <op>_<dtype>_<isa>[_<variant>].
+#include <cstdint>
+
+#include "henav/ssc/rulebook.hpp"
+
+namespace henav::ssc::detail {
+
+struct SubmConvArgs {
+  const Rulebook* rulebook = nullptr;
+  std::int64_t rows = 0;
+  int cin = 0, cout = 0;
+  const float* weight = nullptr;  // [K^3][cin][cout]
+  const float* bias = nullptr;    // [cout] or null
+  const float* input = nullptr;   // [rows][cin]
+  float* output = nullptr;        // [rows][cout]
+  const float* residual = nullptr;  // [rows][cout] or null
+  int activation = 0;             // Activation as int
+  float negative_slope = 0.0f;
+};
+
+// Plain loops over the rulebook (the oracle).
+void subm_conv3d_f32_ref(const SubmConvArgs& a) noexcept;
+// Centre GEMM over all rows, then gather -> GEMM -> scatter-add per offset (Eigen). `gather` and
+// `product` hold threads * chunk rows of cin / cout floats, chunk >= subm_conv3d_gemm_tile_rows().
+std::int64_t subm_conv3d_gemm_tile_rows() noexcept;
+void subm_conv3d_f32_gemm(const SubmConvArgs& a, int threads, float* gather, float* product,
+                          std::int64_t chunk) noexcept;
+
+}  // namespace henav::ssc::detail
+
+namespace henav::ssc::detail {
+// NCHW [B][C][extent.y][extent.x] max over z; empty columns 0.
+void bev_max_projection_f32_ref(const CoordSet& cs, const float* feat, int channels, float* out) noexcept;
+}  // namespace henav::ssc::detail
