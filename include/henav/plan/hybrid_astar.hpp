@@ -1,0 +1,179 @@
+#pragma once
+// HybridAStar: the energy-aware kinodynamic hybrid A* front end of AG-Planner (planner-spec.md
+// §4, "What a faithful and strong C++ AG-Planner must do" item 3; HE-Nav paper §IV-A).
+//
+// Fast-Planner's kinodynamic A* (double integrator, constant-acceleration primitives, voxel
+// hashing, OBVP heuristic, one-shot cubic to the goal, node pool) extended for an aerial-ground
+// robot:
+//  * Ground nodes lie on the floor (z = floor_height + body half height, vz = 0) and move as a
+//    unicycle: (longitudinal acceleration, yaw rate) relative to the velocity heading, so the
+//    robot never slides sideways. At rest (speed < stopped_speed) it may turn in place to one of
+//    turn_in_place_headings headings, paying the rotation time.
+//  * Aerial nodes use the 3D acceleration primitives.
+//  * Take-off: aerial primitives with upward acceleration from a ground node. Landing: a cubic in
+//    z down to the floor (vz = 0 at touch-down) from a low aerial node, accepted only where the
+//    body fits on the floor there.
+//  * The cost ACCUMULATES energy: each primitive adds w_energy * (mode power / drive power) *
+//    duration, and each mode switch w_energy * switch energy / drive power (plus Fast-Planner's
+//    (|u|^2 + w_time) * duration). tabv_compat gives TABV's non-accumulating 10 + 10 z penalty.
+//
+// Collision checking uses only map::OccupancyQuery::is_occupied_inflated (and state() when
+// unknown_is_occupied). The robot body is checked, not just its centre: see
+// HybridAStarParams::map_inflation_cells and body_margin.
+//
+// Memory: the node pool (pool_size nodes), the node hash table, the open-set heap and the
+// body-clearance cache are allocated in the constructor; search() allocates nothing for them
+// afterwards (the heap may grow past its reserved size, which is then kept). The returned
+// SearchResult owns its vectors (one allocation each per call). One instance is not thread-safe;
+// separate instances are independent.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "henav/core/status.hpp"
+#include "henav/export.hpp"
+#include "henav/map/occupancy_query.hpp"
+#include "henav/plan/energy.hpp"
+#include "henav/plan/problem.hpp"
+#include "henav/plan/status.hpp"
+#include "henav/plan/termination.hpp"
+
+namespace henav::plan {
+
+// Defaults: Fast-Planner kino_algorithm.xml (FP), HE-Nav launch (HE), TABV, or ours (measured or
+// argued in docs/plan-frontend.md).
+struct HybridAStarParams {
+  // --- Search (Fast-Planner structure) ---
+  double max_tau = 0.6;            // s, primitive duration (FP max_tau)
+  int duration_samples = 1;        // durations k/n * max_tau, k = 1..n (FP time_res = 1 -> one)
+  int accel_samples = 5;           // aerial: per axis in [-a_max, a_max] -> 5^3 = 125 (FP)
+  bool init_expansion = true;      // root also tries u = start.a for init_duration_samples durations (FP)
+  double init_max_tau = 0.8;       // s (FP)
+  int init_duration_samples = 20;  // (FP)
+  double resolution = 0.1;         // m, voxel hashing (FP resolution_astar)
+  bool use_time_dimension = false; // also hash by time index (FP dynamic mode)
+  double time_resolution = 0.8;    // s (FP)
+  // Heuristic = lambda_heu * (1 + tie_breaker) * OBVP cost: FP's formula, so the effective weight
+  // is ~2 * lambda_heu (10 with FP's 5.0, 6 with TABV's 3.0): strongly greedy, not admissible.
+  double lambda_heu = 5.0;         // (FP)
+  double tie_breaker = 1.0001;     // (FP)
+  double w_time = 10.0;            // time weight rho (FP)
+  double horizon = 7.5;            // m; stop at this distance from the start when the goal is farther (HE)
+  int check_num = 5;               // minimum collision samples per primitive (FP); more are added so
+                                   // consecutive samples are <= resolution / 2 apart
+  std::size_t pool_size = 100000;  // nodes (FP allocate_num); running out gives PoolExhausted
+  double max_search_time_ms = 0.0; // extra time limit per search; 0 = only the Termination
+  double near_end_distance = 1.0;  // m (Chebyshev) from the goal: try the one-shot (FP: 1/resolution voxels)
+  bool shot_check_feasibility = true;  // reject shots over max_vel / max_acc (FP computes, never rejects)
+
+  // --- Energy (accumulated; HE-Nav paper §IV-A, planner-spec item 3) ---
+  EnergyModel energy{};
+  double w_energy = 10.0;          // cost per "drive-second" of energy (E / drive_power_w)
+  // TABV baseline: non-accumulating state penalty flying_cost * z / barrier_max + flying_cost_base
+  // on aerial nodes with z - ground >= ground_judge, replacing the parent's; no energy, no switch cost.
+  bool tabv_compat = false;
+  double tabv_flying_cost = 20.0;      // (TABV)
+  double tabv_flying_cost_base = 10.0; // (TABV)
+  double tabv_barrier_max = 2.0;       // m (TABV)
+
+  // --- Ground and modes ---
+  double floor_height = 0.0;       // m; ground height = floor_height + body.half_height()
+  double ground_judge = 0.1;       // m above ground height: aerial (TABV, HE-Nav)
+  double ground_hysteresis = 0.02; // m (ours), see GroundJudge
+  bool allow_flight = true;        // false: a pure ground robot (2D mode)
+  int ground_accel_samples = 5;    // longitudinal accelerations in [-a_max, a_max]
+  int yaw_rate_samples = 5;        // yaw rates in [-max_yaw_rate, max_yaw_rate]
+  double max_yaw_rate = 1.5;       // rad/s while driving (ours; also |speed * yaw_rate| <= a_max)
+  double turn_in_place_rate = 1.5; // rad/s when turning at rest (ours)
+  int turn_in_place_headings = 8;  // headings reachable by turning at rest (ours)
+  double stopped_speed = 0.05;     // m/s: below, the robot counts as at rest (ours)
+  double landing_max_height = 2.5; // m above ground height from which landing primitives are tried (ours)
+
+  // --- Map ---
+  bool unknown_is_occupied = false;  // false: unknown is free for search (EGO behaviour)
+  map::Predictions predictions = map::Predictions::Include;
+  // Inflation of the map in whole cells (HE: 0.08 m -> 1 cell = 0.1 m). Must not exceed the map's
+  // real inflation; the body check uses it to space its queries (0 = query every cell, slowest).
+  int map_inflation_cells = 1;
+  double body_margin = 0.02;         // m added to the body's footprint radius and half height (ours)
+
+  HENAV_API Status validate() const;
+};
+
+// One analytic piece of a searched path.
+enum class SegmentKind : std::uint8_t {
+  Polynomial,  // p(t) = p0 + v0 t + c2 t^2 + c3 t^3 (constant acceleration: c3 = 0)
+  Unicycle,    // ground: speed0 + accel_lon t (stops at 0), yaw0 + yaw_rate t, z = p0.z
+};
+
+struct HENAV_API PathSegment {
+  SegmentKind kind = SegmentKind::Polynomial;
+  Mode mode = Mode::Ground;
+  double t0 = 0.0;        // s, start time on the path
+  double duration = 0.0;  // s
+  Eigen::Vector3d p0 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d v0 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d c2 = Eigen::Vector3d::Zero();  // Polynomial
+  Eigen::Vector3d c3 = Eigen::Vector3d::Zero();  // Polynomial
+  double speed0 = 0.0;     // Unicycle, m/s >= 0
+  double accel_lon = 0.0;  // Unicycle, m/s^2
+  double yaw0 = 0.0;       // heading at the start (Unicycle), or the heading used at hover (Polynomial)
+  double yaw_rate = 0.0;   // Unicycle, rad/s
+
+  // State at local time tl in [0, duration] (clamped); sample.t = t0 + tl.
+  PathSample evaluate(double tl) const;
+  PathSample end() const { return evaluate(duration); }
+};
+
+struct SearchStats {
+  std::size_t expansions = 0;       // nodes popped and expanded
+  std::size_t nodes_allocated = 0;  // pool nodes used
+  std::size_t body_checks = 0;      // body-clearance cells evaluated on the map (cache misses)
+  double time_ms = 0.0;             // wall time of search()
+  double best_cost = 0.0;           // g of the returned path (incl. the shot)
+  bool shot = false;                // the path ends with the analytic one-shot
+  bool reached_horizon = false;     // stopped at the horizon (ApproximateSuccess)
+  EnergyBreakdown energy{};         // of the returned path (trajectory_energy at 0.05 s)
+  double energy_j = 0.0;            // energy.total_j()
+};
+
+struct HENAV_API SearchResult {
+  PlanStatus status = PlanStatus::InvalidInput;
+  std::string message;
+  // Node states along the path (segment boundaries), the start first and the end last. Empty
+  // unless has_path(status).
+  std::vector<PathSample> path;
+  std::vector<PathSegment> segments;
+  SearchStats stats;
+
+  double duration() const { return segments.empty() ? 0.0 : segments.back().t0 + segments.back().duration; }
+  // Samples every dt seconds from 0, plus the exact end. dt <= 0 or NaN gives the node states.
+  std::vector<PathSample> sample(double dt) const;
+};
+
+class HENAV_API HybridAStar {
+ public:
+  // Throws henav::Error(InvalidArgument) when params.validate() fails. Allocates the pool.
+  explicit HybridAStar(const HybridAStarParams& params = {});
+  ~HybridAStar();
+  HybridAStar(HybridAStar&&) noexcept;
+  HybridAStar& operator=(HybridAStar&&) noexcept;
+  HybridAStar(const HybridAStar&) = delete;
+  HybridAStar& operator=(const HybridAStar&) = delete;
+
+  const HybridAStarParams& params() const;
+
+  // Never throws for planning outcomes; see PlanStatus. The problem's map is queried only
+  // during the call.
+  SearchResult search(const PlanningProblem& problem, const Termination& termination = Termination::never());
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace henav::plan

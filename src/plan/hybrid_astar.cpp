@@ -1,0 +1,931 @@
+// Energy-aware kinodynamic hybrid A* (see include/henav/plan/hybrid_astar.hpp for the design and
+// docs/plan-frontend.md for the parameters and measurements).
+#include "henav/plan/hybrid_astar.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <functional>
+#include <limits>
+#include <sstream>
+#include <utility>
+
+#include "henav/core/error.hpp"
+#include "henav/plan/detail/hybrid_astar_math.hpp"
+
+namespace henav::plan {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kCellBias = 1e-6;     // keeps exact cell boundaries (z = ground height) stable
+constexpr double kHeadingSlack = 0.05; // rad, numerical slack of the ground heading check
+
+double wrap_angle(double a) {
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a < 0.0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+bool finite_pos(double x) { return std::isfinite(x) && x > 0.0; }
+
+std::vector<double> linspace_sym(double a, int n) {
+  std::vector<double> out;
+  if (n <= 1) {
+    out.push_back(0.0);
+    return out;
+  }
+  for (int i = 0; i < n; ++i) out.push_back(-a + 2.0 * a * i / (n - 1));
+  return out;
+}
+
+std::size_t next_pow2(std::size_t n) {
+  std::size_t p = 1;
+  while (p < n) p <<= 1;
+  return p;
+}
+
+std::uint64_t mix(std::uint64_t h) {
+  h ^= h >> 33;
+  h *= 0xff51afd7ed558ccdULL;
+  h ^= h >> 33;
+  h *= 0xc4ceb9fe1a85ec53ULL;
+  h ^= h >> 33;
+  return h;
+}
+
+// Integral of |a|^2 over a Polynomial segment (a(t) = 2 c2 + 6 c3 t).
+double poly_effort(const PathSegment& s) {
+  const double T = s.duration;
+  const Eigen::Vector3d a0 = 2.0 * s.c2;
+  const Eigen::Vector3d a1 = 6.0 * s.c3;
+  return a0.squaredNorm() * T + a0.dot(a1) * T * T + a1.squaredNorm() * T * T * T / 3.0;
+}
+
+// Integral of |a|^2 over a Unicycle segment: a_lon^2 + (s yaw_rate)^2 while moving.
+double unicycle_effort(const PathSegment& s) {
+  double te = s.duration;
+  if (s.accel_lon < 0.0) te = std::min(te, s.speed0 / -s.accel_lon);
+  const double a = s.accel_lon, w = s.yaw_rate, s0 = s.speed0;
+  return a * a * te + w * w * (s0 * s0 * te + s0 * a * te * te + a * a * te * te * te / 3.0);
+}
+
+// Upper bound on the distance travelled along a segment.
+double length_bound(const PathSegment& s) {
+  const double T = s.duration;
+  if (s.kind == SegmentKind::Unicycle) {
+    const double s_end = std::max(0.0, s.speed0 + s.accel_lon * T);
+    return std::max(s.speed0, s_end) * T;
+  }
+  return s.v0.norm() * T + s.c2.norm() * T * T + s.c3.norm() * T * T * T;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+// Params, segments, result
+
+Status HybridAStarParams::validate() const {
+  auto fail = [](const char* f, const char* what) {
+    return Status::failure(std::string("HybridAStarParams.") + f + " " + what);
+  };
+  if (!finite_pos(max_tau)) return fail("max_tau", "must be finite and > 0");
+  if (duration_samples < 1) return fail("duration_samples", "must be >= 1");
+  if (accel_samples < 1) return fail("accel_samples", "must be >= 1");
+  if (!finite_pos(init_max_tau)) return fail("init_max_tau", "must be finite and > 0");
+  if (init_duration_samples < 1) return fail("init_duration_samples", "must be >= 1");
+  if (!finite_pos(resolution)) return fail("resolution", "must be finite and > 0");
+  if (!finite_pos(time_resolution)) return fail("time_resolution", "must be finite and > 0");
+  if (!(std::isfinite(lambda_heu) && lambda_heu >= 0.0)) return fail("lambda_heu", "must be finite and >= 0");
+  if (!(std::isfinite(tie_breaker) && tie_breaker >= 0.0)) return fail("tie_breaker", "must be finite and >= 0");
+  if (!finite_pos(w_time)) return fail("w_time", "must be finite and > 0");
+  if (!finite_pos(horizon)) return fail("horizon", "must be finite and > 0");
+  if (check_num < 1) return fail("check_num", "must be >= 1");
+  if (pool_size < 1 || pool_size > (std::size_t{1} << 30)) return fail("pool_size", "must be in [1, 2^30]");
+  if (!(std::isfinite(max_search_time_ms) && max_search_time_ms >= 0.0))
+    return fail("max_search_time_ms", "must be finite and >= 0");
+  if (!(std::isfinite(near_end_distance) && near_end_distance >= 0.0))
+    return fail("near_end_distance", "must be finite and >= 0");
+  if (Status s = energy.validate(); !s) return Status::failure("HybridAStarParams.energy: " + s.message());
+  if (!(std::isfinite(w_energy) && w_energy >= 0.0)) return fail("w_energy", "must be finite and >= 0");
+  if (!std::isfinite(tabv_flying_cost) || !std::isfinite(tabv_flying_cost_base))
+    return fail("tabv_flying_cost", "and tabv_flying_cost_base must be finite");
+  if (!finite_pos(tabv_barrier_max)) return fail("tabv_barrier_max", "must be finite and > 0");
+  if (!std::isfinite(floor_height)) return fail("floor_height", "must be finite");
+  if (!finite_pos(ground_judge)) return fail("ground_judge", "must be finite and > 0");
+  if (!(std::isfinite(ground_hysteresis) && ground_hysteresis >= 0.0 && ground_hysteresis < ground_judge))
+    return fail("ground_hysteresis", "must be in [0, ground_judge)");
+  if (ground_accel_samples < 1) return fail("ground_accel_samples", "must be >= 1");
+  if (yaw_rate_samples < 1) return fail("yaw_rate_samples", "must be >= 1");
+  if (!finite_pos(max_yaw_rate)) return fail("max_yaw_rate", "must be finite and > 0");
+  if (!finite_pos(turn_in_place_rate)) return fail("turn_in_place_rate", "must be finite and > 0");
+  if (turn_in_place_headings < 1) return fail("turn_in_place_headings", "must be >= 1");
+  if (!finite_pos(stopped_speed)) return fail("stopped_speed", "must be finite and > 0");
+  if (!(std::isfinite(landing_max_height) && landing_max_height >= 0.0))
+    return fail("landing_max_height", "must be finite and >= 0");
+  if (map_inflation_cells < 0 || map_inflation_cells > 16) return fail("map_inflation_cells", "must be in [0, 16]");
+  if (!(std::isfinite(body_margin) && body_margin >= 0.0)) return fail("body_margin", "must be finite and >= 0");
+  return Status::ok();
+}
+
+PathSample PathSegment::evaluate(double tl) const {
+  tl = std::clamp(tl, 0.0, duration);
+  PathSample s;
+  s.t = t0 + tl;
+  s.mode = mode;
+  if (kind == SegmentKind::Polynomial) {
+    s.p = p0 + tl * (v0 + tl * (c2 + tl * c3));
+    s.v = v0 + tl * (2.0 * c2 + 3.0 * tl * c3);
+    s.a = 2.0 * c2 + 6.0 * tl * c3;
+    s.yaw = s.v.head<2>().norm() > 1e-3 ? std::atan2(s.v.y(), s.v.x()) : yaw0;
+    return s;
+  }
+  // Unicycle: speed falls to 0 and stays there (the heading keeps turning: a turn in place).
+  double t_stop = kInf;
+  if (accel_lon < 0.0) t_stop = speed0 / -accel_lon;
+  const double te = std::min(tl, t_stop);
+  const double w = yaw_rate, a = accel_lon;
+  const std::complex<double> rot0 = std::polar(1.0, yaw0);
+  std::complex<double> integral;
+  if (std::abs(w * te) < 1e-6) {
+    integral = std::complex<double>(speed0 * te + 0.5 * a * te * te, w * (0.5 * speed0 * te * te + a * te * te * te / 3.0));
+  } else {
+    const std::complex<double> e = std::polar(1.0, w * te);
+    const std::complex<double> iw(0.0, w);
+    integral = ((speed0 + a * te) * e - speed0) / iw + a * (e - 1.0) / (w * w);
+  }
+  integral *= rot0;
+  s.p = Eigen::Vector3d(p0.x() + integral.real(), p0.y() + integral.imag(), p0.z());
+  s.yaw = yaw0 + w * tl;
+  const double c = std::cos(s.yaw), sn = std::sin(s.yaw);
+  if (tl < t_stop) {
+    const double sp = std::max(0.0, speed0 + a * tl);
+    s.v = Eigen::Vector3d(sp * c, sp * sn, 0.0);
+    s.a = Eigen::Vector3d(a * c - sp * w * sn, a * sn + sp * w * c, 0.0);
+  } else {
+    s.v.setZero();
+    s.a.setZero();
+  }
+  s.yaw = wrap_angle(s.yaw);
+  return s;
+}
+
+std::vector<PathSample> SearchResult::sample(double dt) const {
+  if (!(dt > 0.0) || segments.empty()) return path;
+  std::vector<PathSample> out;
+  const double T = duration();
+  const auto n = static_cast<std::size_t>(std::floor(T / dt + 1e-9));
+  out.reserve(n + 2);
+  std::size_t seg = 0;
+  for (std::size_t i = 0; i <= n; ++i) {
+    const double t = static_cast<double>(i) * dt;
+    while (seg + 1 < segments.size() && t >= segments[seg].t0 + segments[seg].duration) ++seg;
+    out.push_back(segments[seg].evaluate(t - segments[seg].t0));
+  }
+  if (out.empty() || out.back().t < T - 1e-9) out.push_back(segments.back().end());
+  return out;
+}
+
+// ------------------------------------------------------------------------------------------
+// Implementation
+
+struct HybridAStar::Impl {
+  enum class NodeState : std::uint8_t { Open = 1, Closed = 2 };
+
+  struct Key {
+    std::int32_t x = 0, y = 0, z = 0, t = 0, mode = 0;
+    bool operator==(const Key& o) const { return x == o.x && y == o.y && z == o.z && t == o.t && mode == o.mode; }
+  };
+
+  // The primitive from the parent: up to two segments (turn in place, then drive).
+  struct Prim {
+    PathSegment seg[2];
+    int count = 0;
+  };
+
+  struct Node {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    double yaw = kNaN;  // ground heading; NaN = free (unknown at rest)
+    double t = 0.0;
+    double g = 0.0, f = 0.0, pen = 0.0;
+    int parent = -1;
+    Mode mode = Mode::Ground;
+    NodeState state = NodeState::Open;
+    Key key;
+    Prim prim;
+  };
+
+  struct HashSlot {
+    Key key;
+    std::int32_t node = -1;
+    std::uint32_t gen = 0;
+  };
+  struct CacheSlot {
+    std::int32_t x = 0, y = 0, z = 0;
+    std::int32_t ex = 0, ey = 0, ez = 0;
+    std::uint32_t gen = 0;
+    bool free = false;
+  };
+
+  explicit Impl(const HybridAStarParams& p) : params(p) {
+    nodes.resize(params.pool_size);
+    table.resize(next_pow2(2 * params.pool_size + 16));
+    cache.resize(std::clamp(next_pow2(4 * params.pool_size), std::size_t{1} << 12, std::size_t{1} << 21));
+    heap.reserve(std::min<std::size_t>(4 * params.pool_size, std::size_t{1} << 22));
+    accel_set = linspace_sym(1.0, params.accel_samples);
+    ground_accel_set = linspace_sym(1.0, params.ground_accel_samples);
+    yaw_rate_set = linspace_sym(params.max_yaw_rate, params.yaw_rate_samples);
+  }
+
+  HybridAStarParams params;
+  std::vector<Node> nodes;
+  std::size_t used = 0;
+  std::vector<HashSlot> table;
+  std::vector<CacheSlot> cache;
+  std::size_t cache_used = 0;
+  std::uint32_t gen = 0;
+  std::vector<std::pair<double, std::int32_t>> heap;
+  std::vector<double> accel_set, ground_accel_set, yaw_rate_set;  // accel sets are unit-scaled
+
+  // Per-search context.
+  const map::OccupancyQuery* map = nullptr;
+  double map_res = 0.1;
+  double ground_z = 0.1;
+  double vmax = 2.0, amax = 3.0;
+  Eigen::Vector3d goal = Eigen::Vector3d::Zero();
+  Mode goal_mode = Mode::Ground;
+  double goal_tol = 0.3;
+  Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
+  bool goal_beyond_horizon = false;
+  double rho_h = 10.0;
+  Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
+  int floor_cell = 0;
+  double sample_spacing = 0.02;
+  Eigen::Vector3i cell_lo = Eigen::Vector3i::Zero(), cell_hi = Eigen::Vector3i::Zero();
+  SearchStats* stats = nullptr;
+  bool pool_full = false;
+
+  // ---- body clearance ----
+  //
+  // The body (any yaw) fits at p when every map cell meeting the box p +- (footprint radius +
+  // margin, footprint radius + margin, half height + margin) is free. That cell range is exact
+  // for p; it is covered by inflated queries spaced 2 * map_inflation_cells + 1 cells apart, and
+  // cached by the range itself (lower corner + extent), so nearby samples share one answer.
+
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / map_res + kCellBias)),
+                           static_cast<int>(std::floor(p.y() / map_res + kCellBias)),
+                           static_cast<int>(std::floor(p.z() / map_res + kCellBias)));
+  }
+
+  bool query_blocked(int x, int y, int z) const {
+    const Eigen::Vector3d q((x + 0.5) * map_res, (y + 0.5) * map_res, (z + 0.5) * map_res);
+    return map->is_occupied_inflated(q, params.predictions);
+  }
+
+  // Query positions covering cells [lo, hi] with inflated queries of half-width c.
+  static int cover(int lo, int hi, int c, int* out) {
+    if (hi - lo <= 2 * c) {
+      out[0] = lo + (hi - lo) / 2;
+      return 1;
+    }
+    int n = 0;
+    for (int q = lo + c; q + c < hi && n < 63; q += 2 * c + 1) out[n++] = q;
+    out[n++] = hi - c;
+    return n;
+  }
+
+  bool compute_range_free(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) {
+    ++stats->body_checks;
+    const int c = params.map_inflation_cells;
+    int qx[64], qy[64], qz[64];
+    const int nx = cover(lo.x(), hi.x(), c, qx), ny = cover(lo.y(), hi.y(), c, qy), nz = cover(lo.z(), hi.z(), c, qz);
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+          if (query_blocked(qx[i], qy[j], qz[k])) return false;
+    if (params.unknown_is_occupied) {
+      // Unknown is not inflated by the map, so every covered cell is asked.
+      for (int z = lo.z(); z <= hi.z(); ++z)
+        for (int y = lo.y(); y <= hi.y(); ++y)
+          for (int x = lo.x(); x <= hi.x(); ++x) {
+            const Eigen::Vector3d q((x + 0.5) * map_res, (y + 0.5) * map_res, (z + 0.5) * map_res);
+            if (map->state(q, params.predictions) == map::CellState::Unknown) return false;
+          }
+    }
+    return true;
+  }
+
+  bool range_free(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) {
+    const Eigen::Vector3i ext = hi - lo;
+    const std::uint64_t h = mix((static_cast<std::uint64_t>(static_cast<std::uint32_t>(lo.x())) << 42) ^
+                                (static_cast<std::uint64_t>(static_cast<std::uint32_t>(lo.y())) << 21) ^
+                                static_cast<std::uint64_t>(static_cast<std::uint32_t>(lo.z())) ^
+                                (static_cast<std::uint64_t>((ext.x() & 0xff) | (ext.y() & 0xff) << 8 |
+                                                            (ext.z() & 0xff) << 16) << 36));
+    const std::size_t mask = cache.size() - 1;
+    for (std::size_t i = h & mask, probe = 0; probe < 32; i = (i + 1) & mask, ++probe) {
+      CacheSlot& s = cache[i];
+      if (s.gen != gen) {
+        const bool f = compute_range_free(lo, hi);
+        if (cache_used * 2 < cache.size()) {  // keep the table at most half full
+          s = {lo.x(), lo.y(), lo.z(), ext.x(), ext.y(), ext.z(), gen, f};
+          ++cache_used;
+        }
+        return f;
+      }
+      if (s.x == lo.x() && s.y == lo.y() && s.z == lo.z() && s.ex == ext.x() && s.ey == ext.y() && s.ez == ext.z())
+        return s.free;
+    }
+    return compute_range_free(lo, hi);
+  }
+
+  bool point_free(const Eigen::Vector3d& p) {
+    if (!p.allFinite() || p.z() < ground_z - 1e-6) return false;  // body below the floor
+    const Eigen::Vector3i c = cell_of(p);
+    if ((c.array() < cell_lo.array()).any() || (c.array() > cell_hi.array()).any()) return false;
+    Eigen::Vector3i lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = static_cast<int>(std::floor((p[a] - body_reach[a]) / map_res - 1e-9));
+      hi[a] = static_cast<int>(std::floor((p[a] + body_reach[a]) / map_res + 1e-9));
+    }
+    // The floor is handled by the z >= ground height rule above.
+    lo.z() = std::max(lo.z(), floor_cell);
+    hi.z() = std::max(hi.z(), lo.z());
+    return range_free(lo, hi);
+  }
+
+  // Collision check of a segment from its start (already known free) to its end, sampled at
+  // most sample_spacing apart (the body margin absorbs the motion between samples).
+  bool segment_free(const PathSegment& s) {
+    if (s.duration <= 0.0) return true;
+    const double len = length_bound(s);
+    const int n = std::max(params.check_num, static_cast<int>(std::ceil(len / sample_spacing)));
+    // The end first: most rejected primitives end inside an obstacle.
+    if (!point_free(s.end().p)) return false;
+    for (int k = 1; k < n; ++k)
+      if (!point_free(s.evaluate(s.duration * k / n).p)) return false;
+    return true;
+  }
+
+  // Heading continuity on the ground: while moving, the velocity heading may change at most
+  // max_yaw_rate * dt (plus slack); at rest any change at turn_in_place_rate. yaw0 NaN = free.
+  bool ground_heading_ok(const PathSegment& s, double yaw0) const {
+    const double len = length_bound(s);
+    const int n = std::max(params.check_num, static_cast<int>(std::ceil(len / (0.5 * map_res))));
+    double last_yaw = yaw0, last_t = 0.0;
+    for (int k = 1; k <= n; ++k) {
+      const double t = s.duration * k / n;
+      const PathSample q = s.evaluate(t);
+      const double sp = q.v.head<2>().norm();
+      if (sp <= params.stopped_speed) continue;
+      const double y = std::atan2(q.v.y(), q.v.x());
+      if (std::isfinite(last_yaw)) {
+        const double rate = std::max(params.max_yaw_rate, params.turn_in_place_rate);
+        if (std::abs(wrap_angle(y - last_yaw)) > rate * (t - last_t) + kHeadingSlack) return false;
+      }
+      last_yaw = y;
+      last_t = t;
+    }
+    return true;
+  }
+
+  bool feasible(const PathSegment& s) const {
+    const int n = std::max(params.check_num, 10);
+    const double tol = 1e-6;
+    for (int k = 0; k <= n; ++k) {
+      const PathSample q = s.evaluate(s.duration * k / n);
+      if ((q.v.cwiseAbs().array() > vmax * (1.0 + tol)).any()) return false;
+      if ((q.a.cwiseAbs().array() > amax * (1.0 + tol)).any()) return false;
+    }
+    return true;
+  }
+
+  // ---- node table ----
+
+  Key key_of(const Eigen::Vector3d& p, Mode mode, double t) const {
+    Key k;
+    k.x = static_cast<std::int32_t>(std::floor(p.x() / params.resolution + kCellBias));
+    k.y = static_cast<std::int32_t>(std::floor(p.y() / params.resolution + kCellBias));
+    k.z = static_cast<std::int32_t>(std::floor(p.z() / params.resolution + kCellBias));
+    k.t = params.use_time_dimension ? detail::time_to_index(t, 0.0, params.time_resolution) : 0;
+    k.mode = static_cast<std::int32_t>(mode);
+    return k;
+  }
+
+  std::size_t slot_of(const Key& k) const {
+    std::uint64_t h = mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.x)) * 73856093ULL ^
+                          static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.y)) * 19349663ULL ^
+                          static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.z)) * 83492791ULL ^
+                          (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.t)) << 40) ^
+                          (static_cast<std::uint64_t>(k.mode) << 62));
+    const std::size_t mask = table.size() - 1;
+    std::size_t i = h & mask;
+    while (table[i].gen == gen && !(table[i].key == k)) i = (i + 1) & mask;  // never full: 2x pool
+    return i;
+  }
+
+  int find(const Key& k) const {
+    const HashSlot& s = table[slot_of(k)];
+    return s.gen == gen ? s.node : -1;
+  }
+
+  // A fresh node in the pool and the table; -1 when the pool is exhausted.
+  int allocate(const Key& k) {
+    if (used >= nodes.size()) {
+      pool_full = true;
+      return -1;
+    }
+    const int idx = static_cast<int>(used++);
+    HashSlot& s = table[slot_of(k)];
+    s.key = k;
+    s.node = idx;
+    s.gen = gen;
+    nodes[static_cast<std::size_t>(idx)].key = k;
+    return idx;
+  }
+
+  void push(int idx) {
+    heap.emplace_back(nodes[static_cast<std::size_t>(idx)].f, idx);
+    std::push_heap(heap.begin(), heap.end(), std::greater<>());
+  }
+
+  // ---- heuristic ----
+
+  double heuristic(const Eigen::Vector3d& p, const Eigen::Vector3d& v, Mode mode) const {
+    const double j = detail::obvp_cost(p, v, goal, Eigen::Vector3d::Zero(), rho_h, vmax).cost;
+    double h = params.lambda_heu * (1.0 + params.tie_breaker) * j;
+    if (!params.tabv_compat && mode != goal_mode)
+      h += params.w_energy * params.energy.switch_energy(mode, goal_mode) / params.energy.drive_power_w;
+    return h;
+  }
+
+  // ---- expansion ----
+
+  PathSegment make_poly(const Node& from, Mode mode, const Eigen::Vector3d& c2, const Eigen::Vector3d& c3,
+                        double T) const {
+    PathSegment s;
+    s.kind = SegmentKind::Polynomial;
+    s.mode = mode;
+    s.t0 = from.t;
+    s.duration = T;
+    s.p0 = from.p;
+    s.v0 = from.v;
+    s.c2 = c2;
+    s.c3 = c3;
+    s.yaw0 = std::isfinite(from.yaw) ? from.yaw : 0.0;
+    return s;
+  }
+
+  PathSegment make_unicycle(const Eigen::Vector3d& p, double t0, double speed, double yaw, double a_lon,
+                            double yaw_rate, double T) const {
+    PathSegment s;
+    s.kind = SegmentKind::Unicycle;
+    s.mode = Mode::Ground;
+    s.t0 = t0;
+    s.duration = T;
+    s.p0 = p;
+    s.v0 = Eigen::Vector3d(speed * std::cos(yaw), speed * std::sin(yaw), 0.0);
+    s.speed0 = speed;
+    s.accel_lon = a_lon;
+    s.yaw0 = yaw;
+    s.yaw_rate = yaw_rate;
+    return s;
+  }
+
+  // Tries one child of node `cur` reached by `prim`; returns false only when the pool ran out.
+  bool try_child(int cur_idx, const Prim& prim, Mode child_mode) {
+    const Node& cur = nodes[static_cast<std::size_t>(cur_idx)];
+    const PathSegment& last = prim.seg[prim.count - 1];
+    PathSample end = last.end();
+    double child_yaw = kNaN;
+    if (child_mode == Mode::Ground) {
+      end.p.z() = ground_z;
+      end.v.z() = 0.0;
+      if (last.kind == SegmentKind::Unicycle) {
+        child_yaw = wrap_angle(last.yaw0 + last.yaw_rate * last.duration);
+      } else if (end.v.head<2>().norm() > params.stopped_speed) {
+        child_yaw = std::atan2(end.v.y(), end.v.x());
+      }
+      if (end.v.head<2>().norm() > vmax * (1.0 + 1e-9)) return true;
+    } else {
+      if ((end.v.cwiseAbs().array() > vmax * (1.0 + 1e-9)).any()) return true;
+    }
+    const double duration = prim.seg[0].duration + (prim.count > 1 ? prim.seg[1].duration : 0.0);
+    const double t_child = cur.t + duration;
+    const Key key = key_of(end.p, child_mode, t_child);
+    if (key == cur.key) return true;  // same voxel as the parent (FP)
+    const int existing = find(key);
+    if (existing >= 0 && nodes[static_cast<std::size_t>(existing)].state == NodeState::Closed) return true;
+
+    double effort = 0.0;
+    for (int i = 0; i < prim.count; ++i)
+      effort += prim.seg[i].kind == SegmentKind::Unicycle ? unicycle_effort(prim.seg[i]) : poly_effort(prim.seg[i]);
+    const detail::EdgeCost ec = detail::edge_cost(params, cur.g, cur.pen, cur.mode, child_mode,
+                                                  end.p.z() - ground_z, effort, duration);
+    if (existing >= 0 && ec.g >= nodes[static_cast<std::size_t>(existing)].g - 1e-12) return true;
+
+    for (int i = 0; i < prim.count; ++i)
+      if (!segment_free(prim.seg[i])) return true;
+    if (child_mode == Mode::Ground && !point_free(end.p)) return true;
+
+    int idx = existing;
+    if (idx < 0) {
+      idx = allocate(key);
+      if (idx < 0) return false;
+    }
+    Node& n = nodes[static_cast<std::size_t>(idx)];
+    n.p = end.p;
+    n.v = end.v;
+    n.yaw = child_yaw;
+    n.t = t_child;
+    n.g = ec.g;
+    n.pen = ec.penalty;
+    n.f = ec.g + heuristic(end.p, end.v, child_mode);
+    n.parent = cur_idx;
+    n.mode = child_mode;
+    n.state = NodeState::Open;
+    n.prim = prim;
+    push(idx);
+    return true;
+  }
+
+  bool expand_ground(int cur_idx) {
+    const Node cur = nodes[static_cast<std::size_t>(cur_idx)];  // copy: the pool is not resized, but be safe
+    const double speed = cur.v.head<2>().norm();
+    const double tau0 = params.max_tau;
+    const int nd = params.duration_samples;
+    Prim prim;
+    // Driving: (longitudinal acceleration, yaw rate) about the current heading.
+    if (std::isfinite(cur.yaw)) {
+      for (int d = 1; d <= nd; ++d) {
+        const double tau = tau0 * d / nd;
+        for (double ua : ground_accel_set) {
+          const double a_lon = ua * amax;
+          const double s_end = speed + a_lon * tau;
+          if (s_end > vmax * (1.0 + 1e-9)) continue;
+          const double s_max = std::max(speed, s_end);
+          for (double w : yaw_rate_set) {
+            if (std::hypot(a_lon, s_max * w) > amax * (1.0 + 1e-9)) continue;  // |a| within the limit
+            prim.count = 1;
+            prim.seg[0] = make_unicycle(cur.p, cur.t, speed, cur.yaw, a_lon, w, tau);
+            if (!try_child(cur_idx, prim, Mode::Ground)) return false;
+          }
+        }
+      }
+    }
+    // At rest: turn in place to another heading, then drive off (free heading: no turn time).
+    if (speed <= params.stopped_speed) {
+      const int nh = params.turn_in_place_headings;
+      const bool free_yaw = !std::isfinite(cur.yaw);
+      for (int k = free_yaw ? 0 : 1; k < nh; ++k) {
+        const double target = free_yaw ? wrap_angle(2.0 * kPi * k / nh) : wrap_angle(cur.yaw + 2.0 * kPi * k / nh);
+        const double turn = free_yaw ? 0.0 : wrap_angle(target - cur.yaw);
+        const double t_turn = std::abs(turn) / params.turn_in_place_rate;
+        for (int d = 1; d <= nd; ++d) {
+          const double tau = tau0 * d / nd;
+          for (double ua : ground_accel_set) {
+            if (ua <= 0.0) continue;
+            const double a_lon = ua * amax;
+            const double s_end = a_lon * tau;
+            if (s_end > vmax * (1.0 + 1e-9)) continue;
+            for (double w : yaw_rate_set) {
+              if (std::hypot(a_lon, s_end * w) > amax * (1.0 + 1e-9)) continue;
+              int c = 0;
+              if (t_turn > 0.0) {
+                prim.seg[c++] = make_unicycle(cur.p, cur.t, 0.0, cur.yaw, 0.0, turn > 0 ? params.turn_in_place_rate
+                                                                                        : -params.turn_in_place_rate,
+                                              t_turn);
+              }
+              prim.seg[c++] = make_unicycle(cur.p, cur.t + t_turn, 0.0, target, a_lon, w, tau);
+              prim.count = c;
+              if (!try_child(cur_idx, prim, Mode::Ground)) return false;
+            }
+          }
+        }
+      }
+    }
+    // Take-off: upward acceleration, any horizontal acceleration.
+    if (params.allow_flight) {
+      for (int d = 1; d <= nd; ++d) {
+        const double tau = tau0 * d / nd;
+        for (double uz : accel_set) {
+          if (uz <= 0.0) continue;
+          for (double uy : accel_set)
+            for (double ux : accel_set) {
+              prim.count = 1;
+              prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * amax * Eigen::Vector3d(ux, uy, uz),
+                                      Eigen::Vector3d::Zero(), tau);
+              if (!try_child(cur_idx, prim, Mode::Aerial)) return false;
+            }
+        }
+      }
+    }
+    return true;
+  }
+
+  bool expand_aerial(int cur_idx, bool root, const Eigen::Vector3d& start_acc) {
+    const Node cur = nodes[static_cast<std::size_t>(cur_idx)];
+    const double tau0 = params.max_tau;
+    const int nd = params.duration_samples;
+    Prim prim;
+    prim.count = 1;
+    if (root && params.init_expansion && start_acc.norm() > 1e-6) {
+      // FP "init" expansion: keep the current acceleration for a range of durations.
+      const Eigen::Vector3d u = start_acc.cwiseMax(-amax).cwiseMin(amax);
+      for (int k = 1; k <= params.init_duration_samples; ++k) {
+        const double tau = params.init_max_tau * k / params.init_duration_samples;
+        prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * u, Eigen::Vector3d::Zero(), tau);
+        if (!try_child(cur_idx, prim, Mode::Aerial)) return false;
+      }
+    }
+    for (int d = 1; d <= nd; ++d) {
+      const double tau = tau0 * d / nd;
+      for (double uz : accel_set)
+        for (double uy : accel_set)
+          for (double ux : accel_set) {
+            prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * amax * Eigen::Vector3d(ux, uy, uz),
+                                    Eigen::Vector3d::Zero(), tau);
+            if (!try_child(cur_idx, prim, Mode::Aerial)) return false;
+          }
+    }
+    // Landing: a cubic in z to the floor with vz = 0 at touch-down, constant horizontal
+    // acceleration; only from low nodes and only where the body fits on the floor.
+    const double height = cur.p.z() - ground_z;
+    if (height <= params.landing_max_height) {
+      // Durations k * max_tau (k = 1..6); the two shortest within the acceleration limit.
+      int tried = 0;
+      for (int m = 1; m <= 6 && tried < 2; ++m) {
+        const double T = tau0 * m;
+        const double dz = -height - cur.v.z() * T;
+        const double dv = -cur.v.z();
+        const double c2z = 3.0 * dz / (T * T) - dv / T;
+        const double c3z = (-2.0 * dz + dv * T) / (T * T * T);
+        if (std::abs(2.0 * c2z) > amax * (1.0 + 1e-9) || std::abs(2.0 * c2z + 6.0 * c3z * T) > amax * (1.0 + 1e-9))
+          continue;
+        ++tried;
+        for (double uy : accel_set)
+          for (double ux : accel_set) {
+            const Eigen::Vector3d c2(0.5 * amax * ux, 0.5 * amax * uy, c2z);
+            prim.seg[0] = make_poly(cur, Mode::Aerial, c2, Eigen::Vector3d(0.0, 0.0, c3z), T);
+            if (!try_child(cur_idx, prim, Mode::Ground)) return false;
+          }
+      }
+    }
+    return true;
+  }
+
+  // ---- one-shot ----
+
+  bool try_shot(const Node& cur, PathSegment& shot) {
+    Eigen::Vector3d target = goal;
+    const detail::ObvpCost ob = detail::obvp_cost(cur.p, cur.v, target, Eigen::Vector3d::Zero(), rho_h, vmax);
+    const double t_min = std::max(ob.duration, 1e-3);
+    for (double scale : {1.0, 1.5, 2.0, 3.0}) {
+      const double T = t_min * scale;
+      Eigen::Vector3d c2, c3;
+      detail::cubic_coefficients(cur.p, cur.v, target, Eigen::Vector3d::Zero(), T, c2, c3);
+      if (goal_mode == Mode::Ground) {  // stays on the floor exactly
+        c2.z() = 0.0;
+        c3.z() = 0.0;
+      }
+      shot = make_poly(cur, goal_mode, c2, c3, T);
+      if (params.shot_check_feasibility && !feasible(shot)) continue;
+      if (goal_mode == Mode::Ground && !ground_heading_ok(shot, cur.yaw)) continue;
+      if (!segment_free(shot)) continue;
+      return true;
+    }
+    return false;
+  }
+
+  // ---- result ----
+
+  void build_path(int end_idx, const PathSegment* shot, SearchResult& out) {
+    std::vector<int> chain;
+    for (int i = end_idx; i >= 0; i = nodes[static_cast<std::size_t>(i)].parent) chain.push_back(i);
+    std::reverse(chain.begin(), chain.end());
+    out.segments.clear();
+    for (std::size_t k = 1; k < chain.size(); ++k) {
+      const Prim& pr = nodes[static_cast<std::size_t>(chain[k])].prim;
+      for (int i = 0; i < pr.count; ++i) out.segments.push_back(pr.seg[i]);
+    }
+    if (shot) out.segments.push_back(*shot);
+    out.path.clear();
+    const Node& root = nodes[static_cast<std::size_t>(chain.front())];
+    PathSample s0;
+    s0.t = 0.0;
+    s0.p = root.p;
+    s0.v = root.v;
+    s0.mode = root.mode;
+    s0.yaw = std::isfinite(root.yaw) ? root.yaw : 0.0;
+    out.path.push_back(s0);
+    // Each sample is the END of its own segment (Fast-Planner#185 took the end velocity of the
+    // root node when there was no shot).
+    for (const PathSegment& s : out.segments) {
+      PathSample e = s.end();
+      out.path.push_back(e);
+    }
+    // Node modes: a landing segment is flown but ends on the ground.
+    std::size_t seg_i = 0;
+    for (std::size_t k = 1; k < chain.size(); ++k) {
+      const Node& n = nodes[static_cast<std::size_t>(chain[k])];
+      seg_i += static_cast<std::size_t>(n.prim.count);
+      out.path[seg_i].mode = n.mode;
+      if (n.mode == Mode::Ground) out.path[seg_i].p.z() = ground_z;
+    }
+    out.stats.best_cost = nodes[static_cast<std::size_t>(end_idx)].g;
+    if (shot) {
+      out.stats.best_cost += poly_effort(*shot) + params.w_time * shot->duration;
+      if (!params.tabv_compat)
+        out.stats.best_cost += params.w_energy * params.energy.segment_energy(shot->mode, shot->duration) /
+                               params.energy.drive_power_w;
+    }
+    out.stats.shot = shot != nullptr;
+    out.stats.energy = energy_breakdown(params.energy, out.sample(0.05));
+    out.stats.energy_j = out.stats.energy.total_j();
+  }
+
+  SearchResult finish(SearchResult r, std::chrono::steady_clock::time_point t0) {
+    r.stats.nodes_allocated = used;
+    r.stats.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+
+
+  SearchResult search(const PlanningProblem& pb, const Termination& term_in) {
+    const auto t_start = std::chrono::steady_clock::now();
+    SearchResult res;
+    stats = &res.stats;
+    auto done = [&](PlanStatus st, std::string msg) {
+      res.status = st;
+      res.message = std::move(msg);
+      res.path.clear();
+      res.segments.clear();
+      return finish(std::move(res), t_start);
+    };
+    if (Status s = pb.validate(); !s) return done(PlanStatus::InvalidInput, s.message());
+    const Termination term = term_in.tightened(params.max_search_time_ms);
+
+    map = pb.map;
+    map_res = map->resolution();
+    ground_z = params.floor_height + pb.body.half_height();
+    vmax = pb.limits.max_vel;
+    amax = pb.limits.max_acc;
+    rho_h = params.tabv_compat ? params.w_time : params.w_time + params.w_energy;  // ground power is the cheapest
+    ++gen;
+    if (gen == 0) {  // wrapped: stale stamps could alias
+      for (auto& s : table) s.gen = 0;
+      for (auto& s : cache) s.gen = 0;
+      gen = 1;
+    }
+    used = 0;
+    cache_used = 0;
+    pool_full = false;
+    heap.clear();
+
+    // Body clearance (see point_free).
+    {
+      const double r = pb.body.footprint_radius() + params.body_margin;
+      body_reach = Eigen::Vector3d(r, r, pb.body.half_height() + params.body_margin);
+      floor_cell = static_cast<int>(std::floor(params.floor_height / map_res + kCellBias));
+      sample_spacing = std::clamp(params.body_margin, 0.01, 0.5 * map_res);
+    }
+    const Aabb b = map->bounds();
+    if (!b.min.allFinite() || !b.max.allFinite())
+      return done(PlanStatus::InvalidInput, "map bounds are not finite");
+    cell_lo = cell_of(b.min);
+    cell_hi = cell_of(b.max);
+
+    // Start.
+    State st = pb.start;
+    const GroundJudge judge{ground_z, params.ground_judge, params.ground_hysteresis};
+    double start_yaw = kNaN;
+    if (st.mode == Mode::Ground) {
+      if (std::abs(st.p.z() - ground_z) > params.ground_judge) {
+        std::ostringstream m;
+        m << "start.mode is Ground but start.p.z = " << st.p.z() << " is not within ground_judge of the ground height "
+          << ground_z;
+        return done(PlanStatus::InvalidInput, m.str());
+      }
+      st.p.z() = ground_z;
+      st.v.z() = 0.0;
+      if (st.v.head<2>().norm() > params.stopped_speed) start_yaw = std::atan2(st.v.y(), st.v.x());
+      else if (st.yaw) start_yaw = wrap_angle(*st.yaw);
+    } else {
+      if (!params.allow_flight)
+        return done(PlanStatus::InvalidInput, "start.mode is Aerial but allow_flight is false");
+      if (st.v.head<2>().norm() > 1e-3) start_yaw = std::atan2(st.v.y(), st.v.x());
+      else if (st.yaw) start_yaw = wrap_angle(*st.yaw);
+    }
+    // Goal.
+    goal = pb.goal.p;
+    goal_tol = pb.goal.tolerance;
+    goal_mode = pb.goal.mode ? *pb.goal.mode : judge.classify(goal.z());
+    if (goal_mode == Mode::Ground) {
+      if (goal.z() > ground_z + params.ground_judge + 1e-9) {
+        std::ostringstream m;
+        m << "goal.mode is Ground but goal.p.z = " << goal.z() << " is above ground height + ground_judge";
+        return done(PlanStatus::InvalidInput, m.str());
+      }
+      goal.z() = ground_z;  // snap (2D nav goals have z = 0)
+    } else if (!params.allow_flight) {
+      return done(PlanStatus::InvalidInput, "goal is Aerial but allow_flight is false");
+    }
+    start_p = st.p;
+    goal_beyond_horizon = (goal - st.p).norm() > params.horizon;
+
+    if (!point_free(st.p))
+      return done(PlanStatus::StartInCollision, "the robot body at the start overlaps the inflated map");
+    if (b.contains(goal) && !point_free(goal))
+      return done(PlanStatus::GoalInCollision, "the robot body at the goal overlaps the inflated map");
+
+    // Root.
+    const Key root_key = key_of(st.p, st.mode, 0.0);
+    const int root = allocate(root_key);
+    if (root < 0) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
+    {
+      Node& n = nodes[static_cast<std::size_t>(root)];
+      n.p = st.p;
+      n.v = st.v;
+      n.yaw = start_yaw;
+      n.t = 0.0;
+      n.parent = -1;
+      n.mode = st.mode;
+      n.state = NodeState::Open;
+      n.prim.count = 0;
+      const detail::EdgeCost ec = detail::edge_cost(params, 0.0, 0.0, st.mode, st.mode, st.p.z() - ground_z, 0.0, 0.0);
+      n.g = ec.g;
+      n.pen = ec.penalty;
+      n.f = n.g + heuristic(n.p, n.v, n.mode);
+      push(root);
+    }
+
+    while (true) {
+      if (term.expired()) {
+        const bool c = term.cancelled();
+        return done(c ? PlanStatus::Cancelled : PlanStatus::Timeout,
+                           c ? "cancelled" : "deadline passed before a path was found");
+      }
+      if (heap.empty())
+        return done(PlanStatus::GoalUnreachable, "open set empty: the goal cannot be reached");
+      std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+      const auto [f, idx] = heap.back();
+      heap.pop_back();
+      Node& cur = nodes[static_cast<std::size_t>(idx)];
+      if (cur.state != NodeState::Open || f != cur.f) continue;  // stale heap entry
+      cur.state = NodeState::Closed;
+      ++stats->expansions;
+
+      if (cur.mode == goal_mode) {
+        if ((cur.p - goal).norm() <= goal_tol && cur.v.norm() <= params.stopped_speed) {
+          res.status = PlanStatus::Success;
+          res.message = "reached the goal";
+          build_path(idx, nullptr, res);
+          return finish(std::move(res), t_start);
+        }
+        if ((cur.p - goal).lpNorm<Eigen::Infinity>() <= params.near_end_distance) {
+          PathSegment shot;
+          if (try_shot(cur, shot)) {
+            res.status = PlanStatus::Success;
+            res.message = "reached the goal (one-shot)";
+            build_path(idx, &shot, res);
+            return finish(std::move(res), t_start);
+          }
+        }
+      }
+      if (goal_beyond_horizon && (cur.p - start_p).norm() >= params.horizon) {
+        res.status = PlanStatus::ApproximateSuccess;
+        res.message = "reached the planning horizon";
+        res.stats.reached_horizon = true;
+        build_path(idx, nullptr, res);
+        return finish(std::move(res), t_start);
+      }
+      const bool ok = cur.mode == Mode::Ground ? expand_ground(idx) : expand_aerial(idx, idx == root, pb.start.a);
+      if (!ok) {
+        std::ostringstream m;
+        m << "node pool exhausted after " << stats->expansions << " expansions (pool_size " << params.pool_size << ")";
+        return done(PlanStatus::PoolExhausted, m.str());
+      }
+    }
+  }
+};
+
+HybridAStar::HybridAStar(const HybridAStarParams& params) {
+  if (Status s = params.validate(); !s) throw Error(ErrorCode::InvalidArgument, s.message(), "HybridAStarParams");
+  impl_ = std::make_unique<Impl>(params);
+}
+HybridAStar::~HybridAStar() = default;
+HybridAStar::HybridAStar(HybridAStar&&) noexcept = default;
+HybridAStar& HybridAStar::operator=(HybridAStar&&) noexcept = default;
+
+const HybridAStarParams& HybridAStar::params() const { return impl_->params; }
+
+SearchResult HybridAStar::search(const PlanningProblem& problem, const Termination& termination) {
+  return impl_->search(problem, termination);
+}
+
+}  // namespace henav::plan

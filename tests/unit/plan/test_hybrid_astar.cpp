@@ -1,0 +1,528 @@
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "henav/core/error.hpp"
+#include "henav/plan/detail/hybrid_astar_math.hpp"
+#include "henav/plan/hybrid_astar.hpp"
+#include "henav/sim/world_gen.hpp"
+#include "plan_test_util.hpp"
+
+namespace henav::plan {
+namespace {
+
+using test::BoxSpec;
+using V3 = Eigen::Vector3d;
+
+constexpr double kGround = 0.1;  // body centre on the floor for the default body
+
+// A scene: a true world and its ground-truth grid over the region.
+struct Scene {
+  sim::World world;
+  std::unique_ptr<test::GridMap> grid;
+};
+
+Scene make_scene(const std::vector<BoxSpec>& boxes, const Aabb& region) {
+  Scene s;
+  s.world = test::box_world(boxes, region);
+  s.grid = test::grid_from_world(s.world, region);
+  return s;
+}
+
+const Aabb kRegion{V3(-1.0, -3.0, 0.0), V3(8.0, 3.0, 2.6)};
+
+PlanningProblem ground_problem(const map::OccupancyQuery& m, const V3& start, const V3& goal) {
+  PlanningProblem p;
+  p.start.p = start;
+  p.start.yaw = 0.0;
+  p.goal.p = goal;
+  p.goal.tolerance = 0.3;
+  p.map = &m;
+  return p;
+}
+
+// Every sample collision-free against the true world, within limits, ground samples on the floor,
+// no sideways motion on the ground.
+void expect_valid_path(const SearchResult& r, const sim::World& world, const PlanningProblem& p,
+                       const HybridAStarParams& params, test::PathReport* out = nullptr) {
+  ASSERT_TRUE(has_path(r.status)) << to_string(r.status) << ": " << r.message;
+  ASSERT_FALSE(r.segments.empty());
+  const test::PathReport rep = test::check_path(r, world, p.body, params, 0.01);
+  EXPECT_TRUE(rep.collision_free) << "collision at t = " << rep.first_collision_t << " p = "
+                                  << rep.first_collision_p.transpose();
+  EXPECT_LE(rep.max_vel_axis, p.limits.max_vel + 1e-6);
+  EXPECT_LE(rep.max_acc_axis, p.limits.max_acc + 1e-6);
+  EXPECT_LE(rep.max_ground_dz, 1e-9);
+  EXPECT_LE(rep.max_ground_vz, 1e-9);
+  EXPECT_LE(rep.worst_heading_excess, 0.0);
+  EXPECT_LE(rep.max_pos_jump, std::sqrt(3.0) * p.limits.max_vel * 0.01 * 1.05 + 1e-9);  // continuous (per-axis limit)
+  // Starts at the start, ends at the goal (within tolerance) when successful.
+  EXPECT_LE((rep.samples.front().p - p.start.p).norm(), 1e-9);
+  if (r.status == PlanStatus::Success) {
+    V3 g = p.goal.p;
+    if (rep.samples.back().mode == Mode::Ground) g.z() = kGround;
+    EXPECT_LE((rep.samples.back().p - g).norm(), p.goal.tolerance + 1e-9);
+  }
+  if (out) *out = rep;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Params and internals
+
+TEST(HybridAStar, ParamsValidate) {
+  HybridAStarParams p;
+  EXPECT_TRUE(p.validate().is_ok());
+  EXPECT_EQ(p.accel_samples, 5);
+  EXPECT_DOUBLE_EQ(p.max_tau, 0.6);
+  EXPECT_DOUBLE_EQ(p.lambda_heu, 5.0);
+  EXPECT_DOUBLE_EQ(p.w_time, 10.0);
+  EXPECT_EQ(p.pool_size, 100000u);
+  p.max_tau = 0.0;
+  EXPECT_NE(p.validate().message().find("max_tau"), std::string::npos);
+  p = {};
+  p.pool_size = 0;
+  EXPECT_NE(p.validate().message().find("pool_size"), std::string::npos);
+  p = {};
+  p.energy.fly_power_w = -1.0;
+  EXPECT_NE(p.validate().message().find("energy"), std::string::npos);
+  p = {};
+  p.ground_hysteresis = 0.2;
+  EXPECT_FALSE(p.validate().is_ok());
+  EXPECT_THROW(HybridAStar{p}, Error);
+}
+
+TEST(HybridAStar, QuarticRootsSatisfyTheEquation) {
+  const double cases[][3] = {{-5.0, 2.0, 1.0}, {0.0, 0.0, -16.0}, {-10.0, 0.0, 9.0}, {3.0, -7.0, -20.0}, {-1, 0.5, -3}};
+  for (const auto& c : cases) {
+    double roots[4];
+    const int n = detail::solve_depressed_quartic(c[0], c[1], c[2], roots);
+    EXPECT_GE(n, 2);
+    for (int i = 0; i < n; ++i) {
+      const double x = roots[i];
+      EXPECT_NEAR(((x * x + c[0]) * x + c[1]) * x + c[2], 0.0, 1e-7 * (1 + std::pow(std::abs(x), 4)));
+    }
+  }
+}
+
+TEST(HybridAStar, ObvpCostIsTheMinimumOverAdmissibleDurations) {
+  const V3 p0(0, 0, 0), v0(1.0, -0.5, 0.2), p1(4.0, 2.0, 1.0), v1(0, 0, 0);
+  const double rho = 20.0, vmax = 2.0;
+  const detail::ObvpCost c = detail::obvp_cost(p0, v0, p1, v1, rho, vmax);
+  const V3 dp = p1 - p0;
+  const double t_bar = dp.lpNorm<Eigen::Infinity>() / (0.5 * vmax);
+  auto J = [&](double T) {
+    return 12 * dp.squaredNorm() / (T * T * T) - 12 * (v0 + v1).dot(dp) / (T * T) +
+           4 * (v0.squaredNorm() + v0.dot(v1) + v1.squaredNorm()) / T + rho * T;
+  };
+  double best = std::numeric_limits<double>::infinity();
+  for (double T = t_bar; T < 50.0; T += 1e-3) best = std::min(best, J(T));
+  EXPECT_GE(c.duration, t_bar - 1e-12);
+  EXPECT_NEAR(c.cost, J(c.duration), 1e-9);
+  EXPECT_LE(c.cost, best + 1e-6);
+  EXPECT_GE(c.cost, best - 1e-3);
+}
+
+// AGRNav's timeToIndex has no return statement (UB); ours returns the floor index.
+TEST(HybridAStar, TimeToIndexReturnsTheFloorIndex) {
+  EXPECT_EQ(detail::time_to_index(0.0, 0.0, 0.8), 0);
+  EXPECT_EQ(detail::time_to_index(0.79, 0.0, 0.8), 0);
+  EXPECT_EQ(detail::time_to_index(0.81, 0.0, 0.8), 1);
+  EXPECT_EQ(detail::time_to_index(2.5, 0.5, 0.8), 2);
+  EXPECT_EQ(detail::time_to_index(0.1, 0.5, 0.8), -1);
+}
+
+// TABV replaces the parent's penalty instead of accumulating energy (planner-spec §4.2). Our cost
+// must grow with flight time; the tabv_compat baseline must reproduce TABV's rule.
+TEST(HybridAStar, EnergyCostAccumulatesAlongAFlight) {
+  HybridAStarParams p;
+  const double tau = 0.6, effort = 0.0, h = 1.0;
+  double g = 0.0, pen = 0.0;
+  detail::EdgeCost one{};
+  for (int i = 0; i < 10; ++i) {
+    const detail::EdgeCost e = detail::edge_cost(p, g, pen, Mode::Aerial, Mode::Aerial, h, effort, tau);
+    if (i == 0) one = e;
+    g = e.g;
+    pen = e.penalty;
+  }
+  const double per_step = p.w_time * tau + p.w_energy * p.energy.relative_power(Mode::Aerial) * tau;
+  EXPECT_NEAR(one.g, per_step, 1e-9);
+  EXPECT_NEAR(g, 10.0 * per_step, 1e-9);  // accumulates
+  // A ground step is cheaper by the power ratio; a take-off adds the switch energy.
+  const detail::EdgeCost ground = detail::edge_cost(p, 0, 0, Mode::Ground, Mode::Ground, 0.0, 0.0, tau);
+  EXPECT_NEAR(ground.g, p.w_time * tau + p.w_energy * tau, 1e-9);
+  const detail::EdgeCost up = detail::edge_cost(p, 0, 0, Mode::Ground, Mode::Aerial, 0.3, 0.0, tau);
+  EXPECT_NEAR(up.g - one.g, p.w_energy * p.energy.takeoff_energy_j / p.energy.drive_power_w, 1e-9);
+}
+
+TEST(HybridAStar, TabvCompatPenaltyDoesNotAccumulate) {
+  HybridAStarParams p;
+  p.tabv_compat = true;
+  const double tau = 0.6, h = 1.0;
+  double g = 0.0, pen = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    const detail::EdgeCost e = detail::edge_cost(p, g, pen, Mode::Aerial, Mode::Aerial, h, 0.0, tau);
+    g = e.g;
+    pen = e.penalty;
+  }
+  const double pen_expected = 20.0 * h / 2.0 + 10.0;  // 10 + 10 z
+  EXPECT_NEAR(pen, pen_expected, 1e-12);
+  EXPECT_NEAR(g, 10.0 * p.w_time * tau + pen_expected, 1e-9);  // penalty counted once
+  // Landing removes it: the path cost forgets the flight.
+  const detail::EdgeCost land = detail::edge_cost(p, g, pen, Mode::Aerial, Mode::Ground, 0.0, 0.0, tau);
+  EXPECT_NEAR(land.g, 11.0 * p.w_time * tau, 1e-9);
+  // Below ground_judge an aerial node has no penalty (TABV's slab rule).
+  EXPECT_NEAR(detail::edge_cost(p, 0, 0, Mode::Aerial, Mode::Aerial, 0.05, 0.0, tau).penalty, 0.0, 0.0);
+}
+
+TEST(HybridAStar, SegmentsEvaluateContinuously) {
+  PathSegment s;
+  s.kind = SegmentKind::Unicycle;
+  s.p0 = V3(1, 2, kGround);
+  s.speed0 = 1.0;
+  s.accel_lon = -1.0;  // stops at t = 1 and turns in place afterwards
+  s.yaw0 = 0.3;
+  s.yaw_rate = 0.8;
+  s.duration = 1.5;
+  // Numerical integration of the unicycle agrees with the closed form.
+  V3 p = s.p0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const double t = (i + 0.5) * s.duration / n;
+    p += s.evaluate(t).v * (s.duration / n);
+  }
+  EXPECT_NEAR((p - s.end().p).norm(), 0.0, 1e-6);
+  EXPECT_NEAR(s.end().v.norm(), 0.0, 1e-12);
+  EXPECT_NEAR(s.end().yaw, 0.3 + 0.8 * 1.5, 1e-12);
+  const PathSample mid = s.evaluate(0.5);
+  EXPECT_NEAR(mid.v.norm(), 0.5, 1e-12);
+  EXPECT_NEAR(std::atan2(mid.v.y(), mid.v.x()), 0.3 + 0.4, 1e-12);  // velocity along the heading
+}
+
+// ---------------------------------------------------------------------------------------------
+// Searches on synthetic scenes, checked against the true world
+
+TEST(HybridAStar, OpenFloorGivesAGroundPath) {
+  const Scene sc = make_scene({}, kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6.5, 1.0, 0.0));  // 2D goal: z = 0
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  test::PathReport rep;
+  expect_valid_path(r, sc.world, p, planner.params(), &rep);
+  EXPECT_EQ(rep.switches, 0);
+  EXPECT_DOUBLE_EQ(rep.aerial_time, 0.0);
+  for (const PathSample& s : rep.samples) EXPECT_EQ(s.mode, Mode::Ground);
+  EXPECT_GT(r.stats.expansions, 0u);
+  EXPECT_NEAR(r.stats.energy.fly_time_s, 0.0, 1e-12);
+  EXPECT_NEAR(r.stats.energy_j, r.duration() * 251.45, 1e-6 * r.duration() * 251.45 + 1.0);
+}
+
+TEST(HybridAStar, StartsAlongTheHeadingOrTurnsInPlace) {
+  // Start facing away from the goal: the robot must not slide; it turns in place or drives round.
+  const Scene sc = make_scene({}, kRegion);
+  PlanningProblem p = ground_problem(*sc.grid, V3(2, 0, kGround), V3(6, 0, kGround));
+  p.start.yaw = 3.14159265358979;  // facing -x
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  expect_valid_path(r, sc.world, p, planner.params());
+  const std::vector<PathSample> s = r.sample(0.01);
+  // The first motion is along the start heading (within the heading rule) or after a turn at rest.
+  for (const PathSample& q : s) {
+    if (q.v.head<2>().norm() <= planner.params().stopped_speed) continue;
+    const double dyaw = std::remainder(std::atan2(q.v.y(), q.v.x()) - 3.14159265358979, 2 * 3.14159265358979);
+    const double allowed = std::max(planner.params().max_yaw_rate, planner.params().turn_in_place_rate) * q.t + 0.06;
+    EXPECT_LE(std::abs(dyaw), allowed) << "t = " << q.t;
+    break;
+  }
+}
+
+TEST(HybridAStar, DrivesAroundAWallItCanPass) {
+  const Scene sc = make_scene({{V3(2.9, -1.0, 0.0), V3(3.1, 1.0, 1.5)}}, kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  test::PathReport rep;
+  expect_valid_path(r, sc.world, p, planner.params(), &rep);
+  EXPECT_EQ(rep.switches, 0);
+  EXPECT_DOUBLE_EQ(rep.aerial_time, 0.0);
+  EXPECT_NEAR(rep.max_z, kGround, 1e-9);
+}
+
+TEST(HybridAStar, FliesOverAFullWidthBarrierAndLands) {
+  const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  test::PathReport rep;
+  expect_valid_path(r, sc.world, p, planner.params(), &rep);
+  EXPECT_GT(rep.max_z, 1.0 + 0.1);  // the body clears the 1 m barrier
+  EXPECT_EQ(r.stats.energy.takeoffs, 1);
+  EXPECT_EQ(r.stats.energy.landings, 1);
+  EXPECT_EQ(rep.samples.back().mode, Mode::Ground);
+  EXPECT_GT(rep.ground_time, 0.0);
+  // It lands again soon after the barrier instead of flying to the goal.
+  double landed_x = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < rep.samples.size(); ++i)
+    if (rep.samples[i - 1].mode == Mode::Aerial && rep.samples[i].mode == Mode::Ground) landed_x = rep.samples[i].p.x();
+  EXPECT_LT(landed_x, 5.5);
+}
+
+TEST(HybridAStar, DrivingAroundCostsLessEnergyThanForcedFlight) {
+  const Scene around = make_scene({{V3(2.9, -1.0, 0.0), V3(3.1, 1.0, 1.0)}}, kRegion);
+  const Scene over = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
+  HybridAStar planner;
+  const SearchResult ra = planner.search(ground_problem(*around.grid, V3(0, 0, kGround), V3(6, 0, kGround)));
+  const SearchResult ro = planner.search(ground_problem(*over.grid, V3(0, 0, kGround), V3(6, 0, kGround)));
+  ASSERT_EQ(ra.status, PlanStatus::Success) << ra.message;
+  ASSERT_EQ(ro.status, PlanStatus::Success) << ro.message;
+  EXPECT_EQ(ra.stats.energy.takeoffs, 0);
+  EXPECT_EQ(ro.stats.energy.takeoffs, 1);
+  const EnergyModel e;
+  EXPECT_LT(trajectory_energy(e, ra.sample(0.05)), trajectory_energy(e, ro.sample(0.05)));
+  EXPECT_LT(ra.stats.energy_j, ro.stats.energy_j);
+}
+
+TEST(HybridAStar, AerialStartAndAerialGoal) {
+  const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
+  PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, 1.5), V3(6, 0, 1.5));
+  p.start.mode = Mode::Aerial;
+  p.goal.mode = Mode::Aerial;
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  expect_valid_path(r, sc.world, p, planner.params());
+  EXPECT_EQ(r.path.back().mode, Mode::Aerial);
+}
+
+// Fast-Planner#185: without a shot the end velocity was taken from the root node.
+TEST(HybridAStar, EndVelocityIsTheLastNodesNotTheRoots) {
+  const Scene sc = make_scene({}, Aabb{V3(-1, -3, 0), V3(14, 3, 2.6)});
+  PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(13, 0, kGround));
+  p.start.v = V3(0.0, 0.0, 0.0);
+  HybridAStarParams params;
+  params.horizon = 4.0;  // the goal is beyond: stop at the horizon
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::ApproximateSuccess) << r.message;
+  EXPECT_TRUE(r.stats.reached_horizon);
+  EXPECT_FALSE(r.stats.shot);
+  expect_valid_path(r, sc.world, p, params);
+  const PathSample end = r.segments.back().end();
+  EXPECT_LE((r.path.back().v - end.v).norm(), 1e-12);
+  EXPECT_GT(r.path.back().v.norm(), 0.1);  // moving at the horizon, unlike the root (at rest)
+  EXPECT_GE((r.path.back().p - p.start.p).norm(), 4.0);
+}
+
+TEST(HybridAStar, SampleIncludesTheEndAndMatchesThePath) {
+  const Scene sc = make_scene({}, kRegion);
+  HybridAStar planner;
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(3, 0, kGround)));
+  ASSERT_EQ(r.status, PlanStatus::Success);
+  const std::vector<PathSample> s = r.sample(0.1);
+  ASSERT_GE(s.size(), 2u);
+  EXPECT_NEAR(s.back().t, r.duration(), 1e-9);
+  EXPECT_LE((s.back().p - r.path.back().p).norm(), 1e-9);
+  EXPECT_EQ(r.sample(0.0).size(), r.path.size());
+  for (std::size_t i = 1; i < s.size(); ++i) EXPECT_GT(s[i].t, s[i - 1].t);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outcomes
+
+TEST(HybridAStar, StartInCollision) {
+  const Scene sc = make_scene({{V3(-0.3, -0.3, 0.0), V3(0.3, 0.3, 1.0)}}, kRegion);
+  HybridAStar planner;
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround)));
+  EXPECT_EQ(r.status, PlanStatus::StartInCollision) << r.message;
+  EXPECT_TRUE(r.path.empty());
+}
+
+TEST(HybridAStar, GoalInCollision) {
+  const Scene sc = make_scene({{V3(5.7, -0.3, 0.0), V3(6.3, 0.3, 1.0)}}, kRegion);
+  HybridAStar planner;
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround)));
+  EXPECT_EQ(r.status, PlanStatus::GoalInCollision) << r.message;
+}
+
+TEST(HybridAStar, EnclosedStartIsUnreachable) {
+  // A closed box around the start (walls up to the 2.5 m ceiling).
+  const Aabb region{V3(-2, -2, 0), V3(4, 2, 2.6)};
+  const Scene sc = make_scene({{V3(-1.2, -1.2, 0), V3(1.2, -1.0, 2.6)},
+                               {V3(-1.2, 1.0, 0), V3(1.2, 1.2, 2.6)},
+                               {V3(-1.2, -1.2, 0), V3(-1.0, 1.2, 2.6)},
+                               {V3(1.0, -1.2, 0), V3(1.2, 1.2, 2.6)}},
+                              region);
+  HybridAStar planner;
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(3, 0, kGround)));
+  EXPECT_EQ(r.status, PlanStatus::GoalUnreachable) << r.message;
+  EXPECT_GT(r.stats.expansions, 1u);
+}
+
+TEST(HybridAStar, NaNInputIsInvalid) {
+  const Scene sc = make_scene({}, kRegion);
+  HybridAStar planner;
+  PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  p.goal.p.x() = std::numeric_limits<double>::quiet_NaN();
+  SearchResult r = planner.search(p);
+  EXPECT_EQ(r.status, PlanStatus::InvalidInput);
+  EXPECT_NE(r.message.find("goal.p"), std::string::npos);
+  p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  p.start.v.x() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(planner.search(p).status, PlanStatus::InvalidInput);
+  p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  p.map = nullptr;
+  EXPECT_EQ(planner.search(p).status, PlanStatus::InvalidInput);
+  // A Ground start far above the floor is inconsistent.
+  p = ground_problem(*sc.grid, V3(0, 0, 1.0), V3(6, 0, kGround));
+  EXPECT_EQ(planner.search(p).status, PlanStatus::InvalidInput);
+}
+
+TEST(HybridAStar, TinyPoolIsExhausted) {
+  const Scene sc = make_scene({}, kRegion);
+  HybridAStarParams params;
+  params.pool_size = 20;
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround)));
+  EXPECT_EQ(r.status, PlanStatus::PoolExhausted) << r.message;
+  EXPECT_EQ(r.stats.nodes_allocated, 20u);
+  EXPECT_TRUE(r.path.empty());
+}
+
+TEST(HybridAStar, ZeroDeadlineTimesOut) {
+  const Scene sc = make_scene({}, kRegion);
+  HybridAStar planner;
+  const SearchResult r =
+      planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround)), Termination::after(0.0));
+  EXPECT_EQ(r.status, PlanStatus::Timeout) << r.message;
+  EXPECT_TRUE(r.path.empty());
+}
+
+TEST(HybridAStar, RaisedCancelFlagCancels) {
+  const Scene sc = make_scene({}, kRegion);
+  HybridAStar planner;
+  std::atomic<bool> cancel{true};
+  const SearchResult r =
+      planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround)), Termination::never(&cancel));
+  EXPECT_EQ(r.status, PlanStatus::Cancelled);
+}
+
+TEST(HybridAStar, GroundOnlyRobotCannotCrossABarrier) {
+  const Aabb region{V3(-1, -1.5, 0), V3(5, 1.5, 2.6)};
+  const Scene sc = make_scene({{V3(1.9, -2.0, 0.0), V3(2.1, 2.0, 1.0)}}, region);
+  HybridAStarParams params;
+  params.allow_flight = false;
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(4, 0, kGround)));
+  EXPECT_EQ(r.status, PlanStatus::GoalUnreachable) << r.message;
+  HybridAStar flyer;
+  EXPECT_EQ(flyer.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(4, 0, kGround))).status,
+            PlanStatus::Success);
+}
+
+TEST(HybridAStar, UnknownCellsBlockOnlyWhenAskedTo) {
+  const Scene sc = make_scene({}, kRegion);
+  sc.grid->fill_box(V3(2.5, -3.0, 0.0), V3(3.5, 3.0, 2.6), map::CellState::Unknown);
+  sc.grid->finalize();
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStar optimistic;
+  EXPECT_EQ(optimistic.search(p).status, PlanStatus::Success);
+  HybridAStarParams params;
+  params.unknown_is_occupied = true;
+  HybridAStar cautious(params);
+  EXPECT_NE(cautious.search(p).status, PlanStatus::Success);
+}
+
+TEST(HybridAStar, TabvCompatStillFindsAPath) {
+  const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStarParams params;
+  params.tabv_compat = true;
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  expect_valid_path(r, sc.world, p, params);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Seeded simulator worlds (ground truth through a LocalMap)
+
+TEST(HybridAStar, RoomWorldFliesOverTheBarrier) {
+  const std::uint64_t seed = test::test_seed(7);
+  SCOPED_TRACE(testing::Message() << "HENAV_TEST_SEED=" << seed);
+  const sim::World world = sim::generate_world(sim::WorldKind::Room, seed);
+  const V3 start = world.start();
+  // A goal on the floor just past the barrier (x = 0), the first free spot near the start's y.
+  RobotBody big;
+  big.box_size = V3(0.8, 0.8, 0.2);
+  V3 goal(1.2, start.y(), kGround);
+  for (double dy = 0.0; dy < 5.0; dy += 0.1) {
+    bool found = false;
+    for (double sgn : {1.0, -1.0}) {
+      const V3 g(1.2, start.y() + sgn * dy, kGround);
+      if (!world.collides(big, Pose::from_xyz_yaw(g, 0.0))) {
+        goal = g;
+        found = true;
+        break;
+      }
+    }
+    if (found) break;
+  }
+  const V3 centre = 0.5 * (start + goal);
+  auto lm = test::local_map_from_world(world, V3(centre.x(), centre.y(), 1.25), V3(12.8, 12.8, 3.2));
+  PlanningProblem p = ground_problem(*lm, V3(start.x(), start.y(), kGround), goal);
+  p.start.yaw = 0.0;
+  HybridAStarParams params;
+  params.horizon = 20.0;
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message << " expansions " << r.stats.expansions;
+  test::PathReport rep;
+  expect_valid_path(r, world, p, params, &rep);
+  EXPECT_GE(r.stats.energy.takeoffs, 1);
+  EXPECT_EQ(rep.samples.back().mode, Mode::Ground);
+  // Over the barrier (x = 0) the robot is airborne above its 1.5 m top.
+  for (const PathSample& s : rep.samples) {
+    if (std::abs(s.p.x()) < 0.1) {
+      EXPECT_GT(s.p.z(), 1.5) << "t = " << s.t;
+    }
+  }
+}
+
+TEST(HybridAStar, CorridorWorldPathIsCollisionFree) {
+  const std::uint64_t seed = test::test_seed(3);
+  SCOPED_TRACE(testing::Message() << "HENAV_TEST_SEED=" << seed);
+  const sim::World world = sim::generate_world(sim::WorldKind::Corridor, seed);
+  const V3 start(world.start().x(), world.start().y(), kGround);
+  const Aabb region{V3(start.x() - 1.0, -1.6, 0.0), V3(start.x() + 8.0, 1.6, 2.6)};
+  auto grid = test::grid_from_world(world, region);
+  // Goal: the first body-free floor spot about 7 m down the corridor.
+  V3 goal(start.x() + 7.0, 0.0, kGround);
+  bool found = false;
+  for (double dx = 0.0; dx < 1.0 && !found; dx += 0.1)
+    for (double y = -1.0; y <= 1.0 && !found; y += 0.1) {
+      RobotBody big;
+      big.box_size = V3(0.8, 0.8, 0.2);
+      const V3 g(start.x() + 7.0 + dx, y, kGround);
+      if (!world.collides(big, Pose::from_xyz_yaw(g, 0.0))) {
+        goal = g;
+        found = true;
+      }
+    }
+  ASSERT_TRUE(found);
+  const PlanningProblem p = ground_problem(*grid, start, goal);
+  HybridAStarParams params;
+  params.horizon = 15.0;  // the goal may lie just beyond the default 7.5 m
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message << " expansions " << r.stats.expansions;
+  expect_valid_path(r, world, p, planner.params());
+}
+
+}  // namespace
+}  // namespace henav::plan
