@@ -18,6 +18,9 @@ endfunction()
 
 henav_add_consumer_test(consumer_all)
 henav_add_consumer_test(consumer_map OPTIONS -DHENAV_TEST_COMPONENTS=map)
+if(TARGET henav_ssc)
+  henav_add_consumer_test(consumer_ssc OPTIONS -DHENAV_TEST_COMPONENTS=ssc)
+endif()
 
 # The config must refuse what it cannot give, with a clear message.
 henav_add_consumer_test(unknown_component OPTIONS -DHENAV_TEST_COMPONENTS=map,warp_drive)
