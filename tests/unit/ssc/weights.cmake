@@ -15,3 +15,14 @@ if(_henav_numpy_rc EQUAL 0)
 else()
   message(STATUS "henav: /usr/bin/python3 lacks numpy, skipping Weights.python_roundtrip")
 endif()
+
+# The PyTorch reference of LBSCNet (tools/lbscnet) and its exporter/converter, when Debian's
+# python3-torch is installed (about 45 s on 2 cores, so labelled slow as well).
+execute_process(COMMAND /usr/bin/python3 -c "import torch, numpy" RESULT_VARIABLE _henav_torch_rc
+                OUTPUT_QUIET ERROR_QUIET)
+if(_henav_torch_rc EQUAL 0)
+  add_test(NAME Lbscnet.python_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/test_lbscnet.py)
+  set_tests_properties(Lbscnet.python_reference PROPERTIES LABELS "unit;slow;torch")
+else()
+  message(STATUS "henav: /usr/bin/python3 lacks torch, skipping Lbscnet.python_reference")
+endif()
