@@ -1,0 +1,300 @@
+#pragma once
+// Internal: the fused criss-cross attention, written once over a SIMD traits class S and
+// instantiated by cca_f32_avx512.cpp / cca_f32_avx2.cpp. Everything here has internal linkage
+// (anonymous namespace) and uses no inline library functions, so the ISA-flagged translation
+// units cannot leak AVX code into other objects through the one-definition rule.
+//
+// Data is "HCW": for each image row a [C][wp] slab, so one vector holds S::kLanes
+// neighbouring pixels of one channel and every step is a vertical FMA (no horizontal sums):
+//   column energy  E[h'][w]  += Q[h][c][w]  * K[h'][c][w]
+//   row energy     E[H+w'][w] += K[h][c][w'] * Q[h][c][w]        (broadcast K)
+//   aggregation    O[c][w] += P[h'][w] * V[h'][c][w] + P[H+w'][w] * V[h][c][w']
+// Rows are processed in blocks of kCcaRowBlock (16) so each K and V row of the column
+// direction is loaded from memory once per block and used by 16 query rows; the loops are
+// strip-major (L pixels of every row of the block) so the hot working set stays in L2.
+#include <cstddef>
+
+#include "cca_kernels.hpp"
+
+#if defined(__clang__)
+#define HENAV_CCA_UNROLL _Pragma("clang loop unroll(full)")
+#elif defined(__GNUC__)
+#define HENAV_CCA_UNROLL _Pragma("GCC unroll 16")
+#else
+#define HENAV_CCA_UNROLL
+#endif
+
+namespace henav::ssc::detail {
+namespace {
+
+template <class S>
+struct CcaImpl {
+  using V = typename S::V;
+  static constexpr int L = S::kLanes;
+
+  const CcaProblem& p;
+  std::size_t slab;  // floats per [c][wp] slab
+
+  const float* xrow(int r) const { return p.xs + static_cast<std::size_t>(r) * slab; }
+  float* q(int r) const { return p.qkv + static_cast<std::size_t>(r) * 3 * slab; }
+  const float* k(int r) const { return p.qkv + (static_cast<std::size_t>(r) * 3 + 1) * slab; }
+  const float* v(int r) const { return p.qkv + (static_cast<std::size_t>(r) * 3 + 2) * slab; }
+
+  // ---- projections: qkv[r] = Wqkv x[r] + b, tile of M outputs x 2 vectors
+  template <int M>
+  void proj_tile(int r, int o) const {
+    const int C = p.c, wp = p.wp;
+    const float* x = xrow(r);
+    const float* w = p.wqkv + static_cast<std::size_t>(o) * C;
+    float* out = p.qkv + static_cast<std::size_t>(r) * 3 * slab + static_cast<std::size_t>(o) * wp;
+    for (int x0 = 0; x0 < wp; x0 += 2 * L) {
+      V acc[M][2];
+      HENAV_CCA_UNROLL
+      for (int m = 0; m < M; ++m) acc[m][0] = acc[m][1] = S::set1(p.bqkv[o + m]);
+      for (int ci = 0; ci < C; ++ci) {
+        const V a = S::load(x + static_cast<std::size_t>(ci) * wp + x0);
+        const V b = S::load(x + static_cast<std::size_t>(ci) * wp + x0 + L);
+        HENAV_CCA_UNROLL
+        for (int m = 0; m < M; ++m) {
+          const V wm = S::set1(w[static_cast<std::size_t>(m) * C + ci]);
+          acc[m][0] = S::fma(wm, a, acc[m][0]);
+          acc[m][1] = S::fma(wm, b, acc[m][1]);
+        }
+      }
+      HENAV_CCA_UNROLL
+      for (int m = 0; m < M; ++m) {
+        S::store(out + static_cast<std::size_t>(m) * wp + x0, acc[m][0]);
+        S::store(out + static_cast<std::size_t>(m) * wp + x0 + L, acc[m][1]);
+      }
+    }
+  }
+  void project(int r) const {
+    const int O = 3 * p.c;
+    int o = 0;
+    for (; o + 6 <= O; o += 6) proj_tile<6>(r, o);
+    for (; o < O; ++o) proj_tile<1>(r, o);
+  }
+
+  // ---- column energies for R query rows r0.. against key rows j..j+J of the same image
+  template <int R, int J>
+  void col_energy(int r0, int jrow0, int j, int x0, float* e, std::size_t estride) const {
+    const int C = p.c, wp = p.wp;
+    V acc[R][J];
+    HENAV_CCA_UNROLL
+    for (int a = 0; a < R; ++a)
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < J; ++b) acc[a][b] = S::zero();
+    for (int c = 0; c < C; ++c) {
+      const std::size_t off = static_cast<std::size_t>(c) * wp + x0;
+      V qv[R], kv[J];
+      HENAV_CCA_UNROLL
+      for (int a = 0; a < R; ++a) qv[a] = S::load(q(r0 + a) + off);
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < J; ++b) kv[b] = S::load(k(jrow0 + j + b) + off);
+      HENAV_CCA_UNROLL
+      for (int a = 0; a < R; ++a)
+        HENAV_CCA_UNROLL
+        for (int b = 0; b < J; ++b) acc[a][b] = S::fma(qv[a], kv[b], acc[a][b]);
+    }
+    HENAV_CCA_UNROLL
+    for (int a = 0; a < R; ++a)
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < J; ++b)
+        S::store(e + a * estride + static_cast<std::size_t>(j + b) * wp + x0, acc[a][b]);
+  }
+
+  // ---- row energies of one row r: E[H + w'][x] for w' = j..j+J
+  template <int J>
+  void row_energy(int r, int j, float* e) const {
+    const int C = p.c, wp = p.wp, H = p.h;
+    const float* qr = q(r);
+    const float* kr = k(r);
+    for (int x0 = 0; x0 < wp; x0 += 2 * L) {
+      V acc[J][2];
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < J; ++b) acc[b][0] = acc[b][1] = S::zero();
+      for (int c = 0; c < C; ++c) {
+        const std::size_t off = static_cast<std::size_t>(c) * wp;
+        const V q0 = S::load(qr + off + x0), q1 = S::load(qr + off + x0 + L);
+        HENAV_CCA_UNROLL
+        for (int b = 0; b < J; ++b) {
+          const V kb = S::set1(kr[off + j + b]);
+          acc[b][0] = S::fma(kb, q0, acc[b][0]);
+          acc[b][1] = S::fma(kb, q1, acc[b][1]);
+        }
+      }
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < J; ++b) {
+        S::store(e + static_cast<std::size_t>(H + j + b) * wp + x0, acc[b][0]);
+        S::store(e + static_cast<std::size_t>(H + j + b) * wp + x0 + L, acc[b][1]);
+      }
+    }
+  }
+
+  // ---- softmax over the H + W energies of each pixel (lane); writes exp(e - max) in place
+  // and 1 / sum into inv.
+  void softmax(float* e, float* inv) const {
+    const int wp = p.wp, n = p.h + p.w;
+    for (int x0 = 0; x0 < wp; x0 += L) {
+      V m = S::load(e + x0);
+      for (int j = 1; j < n; ++j) m = S::max(m, S::load(e + static_cast<std::size_t>(j) * wp + x0));
+      V s = S::zero();
+      for (int j = 0; j < n; ++j) {
+        float* pj = e + static_cast<std::size_t>(j) * wp + x0;
+        const V ex = S::exp(S::sub(S::load(pj), m));
+        S::store(pj, ex);
+        s = S::add(s, ex);
+      }
+      S::store(inv + x0, S::div(S::set1(1.0f), s));
+    }
+  }
+
+  // ---- column aggregation for R rows, channels c..c+CB, one strip of L pixels at x0:
+  // O[c][x] = sum_h' P[h'][x] V[h'][c][x] (unnormalised), written into the rows' Q slabs.
+  template <int R, int CB>
+  void col_aggregate(int r0, int jrow0, int c, int x0, const float* e, std::size_t estride) const {
+    const int wp = p.wp, H = p.h;
+    V acc[R][CB];
+    HENAV_CCA_UNROLL
+    for (int a = 0; a < R; ++a)
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < CB; ++b) acc[a][b] = S::zero();
+    for (int j = 0; j < H; ++j) {
+      V pv[R], vv[CB];
+      HENAV_CCA_UNROLL
+      for (int a = 0; a < R; ++a) pv[a] = S::load(e + a * estride + static_cast<std::size_t>(j) * wp + x0);
+      const float* vr = v(jrow0 + j) + static_cast<std::size_t>(c) * wp + x0;
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < CB; ++b) vv[b] = S::load(vr + static_cast<std::size_t>(b) * wp);
+      HENAV_CCA_UNROLL
+      for (int a = 0; a < R; ++a)
+        HENAV_CCA_UNROLL
+        for (int b = 0; b < CB; ++b) acc[a][b] = S::fma(pv[a], vv[b], acc[a][b]);
+    }
+    HENAV_CCA_UNROLL
+    for (int a = 0; a < R; ++a)
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < CB; ++b)
+        S::store(q(r0 + a) + static_cast<std::size_t>(c + b) * wp + x0, acc[a][b]);
+  }
+
+  // ---- row aggregation of one row, channels c..c+CB, then normalisation
+  template <int CB>
+  void row_aggregate(int r, int c, const float* e, const float* inv) const {
+    const int wp = p.wp, H = p.h, W = p.w;
+    float* o = q(r);
+    const float* vr = v(r);
+    for (int x0 = 0; x0 < wp; x0 += 2 * L) {
+      V acc[CB][2];
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < CB; ++b) {
+        acc[b][0] = S::load(o + static_cast<std::size_t>(c + b) * wp + x0);
+        acc[b][1] = S::load(o + static_cast<std::size_t>(c + b) * wp + x0 + L);
+      }
+      for (int j = 0; j < W; ++j) {
+        const float* pj = e + static_cast<std::size_t>(H + j) * wp + x0;
+        const V p0 = S::load(pj), p1 = S::load(pj + L);
+        HENAV_CCA_UNROLL
+        for (int b = 0; b < CB; ++b) {
+          const V vb = S::set1(vr[static_cast<std::size_t>(c + b) * wp + j]);
+          acc[b][0] = S::fma(p0, vb, acc[b][0]);
+          acc[b][1] = S::fma(p1, vb, acc[b][1]);
+        }
+      }
+      const V i0 = S::load(inv + x0), i1 = S::load(inv + x0 + L);
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < CB; ++b) {
+        S::store(o + static_cast<std::size_t>(c + b) * wp + x0, S::mul(acc[b][0], i0));
+        S::store(o + static_cast<std::size_t>(c + b) * wp + x0 + L, S::mul(acc[b][1], i1));
+      }
+    }
+  }
+
+  // ---- one block of R rows h0..h0+R-1 of image n (R = 16, 8 or 1); register tiles cover
+  // RS = min(R, 8) rows, so a K or V strip loaded for the first sub-block is reused from L1.
+  template <int R>
+  void block(int n, int h0, float* tile) const {
+    constexpr int RS = R >= 8 ? 8 : R;
+    constexpr int SUBS = R / RS;
+    constexpr int J = RS >= 8 ? 2 : 4;
+    constexpr int CB = RS >= 8 ? 2 : 4;
+    const int H = p.h, W = p.w, C = p.c, wp = p.wp;
+    const std::size_t estride = static_cast<std::size_t>(H + W) * wp;
+    float* inv = tile + R * estride;
+    const int jrow0 = n * H, r0 = n * H + h0;
+    // 1. column energies, strip-major: the query rows' strip stays hot across all key rows
+    for (int x0 = 0; x0 < wp; x0 += L) {
+      int j = 0;
+      for (; j + J <= H; j += J)
+        for (int sb = 0; sb < SUBS; ++sb)
+          col_energy<RS, J>(r0 + sb * RS, jrow0, j, x0, tile + sb * RS * estride, estride);
+      for (; j < H; ++j)
+        for (int sb = 0; sb < SUBS; ++sb)
+          col_energy<RS, 1>(r0 + sb * RS, jrow0, j, x0, tile + sb * RS * estride, estride);
+    }
+    // 2. centre mask, row energies and the joint softmax, per row
+    for (int a = 0; a < R; ++a) {
+      float* ea = tile + a * estride;
+      float* diag = ea + static_cast<std::size_t>(h0 + a) * wp;
+      for (int x0 = 0; x0 < wp; x0 += L) S::store(diag + x0, S::neg_inf());
+      int b = 0;
+      for (; b + 4 <= W; b += 4) row_energy<4>(r0 + a, b, ea);
+      for (; b < W; ++b) row_energy<1>(r0 + a, b, ea);
+      softmax(ea, inv + static_cast<std::size_t>(a) * wp);
+    }
+    // 3. column aggregation, strip-major (the tile's strip stays hot across all channels)
+    for (int x0 = 0; x0 < wp; x0 += L) {
+      int c = 0;
+      for (; c + CB <= C; c += CB)
+        for (int sb = 0; sb < SUBS; ++sb)
+          col_aggregate<RS, CB>(r0 + sb * RS, jrow0, c, x0, tile + sb * RS * estride, estride);
+      for (; c < C; ++c)
+        for (int sb = 0; sb < SUBS; ++sb)
+          col_aggregate<RS, 1>(r0 + sb * RS, jrow0, c, x0, tile + sb * RS * estride, estride);
+    }
+    // 4. row aggregation and normalisation, per row
+    for (int a = 0; a < R; ++a) {
+      const float* ea = tile + a * estride;
+      const float* ia = inv + static_cast<std::size_t>(a) * wp;
+      int cc = 0;
+      for (; cc + 4 <= C; cc += 4) row_aggregate<4>(r0 + a, cc, ea, ia);
+      for (; cc < C; ++cc) row_aggregate<1>(r0 + a, cc, ea, ia);
+    }
+  }
+};
+
+template <class S>
+void cca_fused_run(const CcaProblem& p) noexcept {
+  const CcaImpl<S> impl{p, static_cast<std::size_t>(p.c) * p.wp};
+  const int threads = p.threads;
+  const int rows = p.n * p.h;
+  // 1. projections, rows in parallel
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#endif
+  for (int r = 0; r < rows; ++r) impl.project(r);
+  // 2. attention per block of rows: per image, blocks of 16 rows, then one of 8, then singles
+  const int n16 = p.h / 16, n8 = (p.h % 16) / 8, n1 = p.h % 8;
+  const int per_image = n16 + n8 + n1;
+  const int items = p.n * per_image;
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp parallel for schedule(static, 1) num_threads(threads) if (threads > 1)
+#endif
+  for (int t = 0; t < threads; ++t) {
+    float* tile = p.tiles + static_cast<std::size_t>(t) * p.tile_floats;
+    for (int i = t; i < items; i += threads) {
+      const int n = i / per_image, b = i % per_image;
+      if (b < n16) {
+        impl.template block<16>(n, 16 * b, tile);
+      } else if (b < n16 + n8) {
+        impl.template block<8>(n, 16 * n16, tile);
+      } else {
+        impl.template block<1>(n, 16 * n16 + 8 * n8 + (b - n16 - n8), tile);
+      }
+    }
+  }
+  (void)threads;
+}
+
+}  // namespace
+}  // namespace henav::ssc::detail
