@@ -1,0 +1,94 @@
+#pragma once
+// AgPlanner: AG-Planner as HE-Nav's paper describes it (he-nav-paper.tex §IV; planner-spec.md
+// §2.1, §2.6-2.9, items 2(b) and 5): the energy-aware kinodynamic hybrid A* front end seeds
+// EGO's rebound optimiser, with a ground/aerial mode per control point.
+//
+// plan():
+//  1. problem.validate() (InvalidInput), then HybridAStar::search. A front-end failure is the
+//     result (StartInCollision, GoalInCollision, GoalUnreachable, PoolExhausted, Timeout, ...).
+//  2. The path is sampled uniformly at ts' <= ts = control_point_distance / max_vel * 1.2 (0.24 s
+//     with the defaults; ts' = T / ceil(T / ts), at least 7 samples) and fitted to a uniform cubic
+//     (parameterize_to_bspline) with the start/end velocity and acceleration of the path.
+//  3. Control point i takes the mode of path sample i - 1 (clamped; knot point k is shaped by
+//     Q_k..Q_k+2 around Q_k+1); ground control points are held at the ground height and no
+//     control point of any candidate goes below it (so no point of the spline does: the map's
+//     floor is not inflated, and the true floor is exact).
+//  4. BsplineOptimizer::optimize (rebound, restarts, time re-allocation, refinement).
+//  5. The result must pass Trajectory::check_collision (robot body, whole duration) and the
+//     feasibility check (limits * (1 + feasibility_tolerance)).
+//  6. Otherwise, when the front-end path itself is collision-free, the fit of step 2 (re-fitted at
+//     ts'/2 .. ts'/6 and time re-allocated when needed) is returned instead: the status is the front end's
+//     (Success or ApproximateSuccess), `used_fallback` is true and the message says so. A
+//     collision-free plan is never thrown away. Without a usable trajectory: OptimizerFailed (or
+//     Timeout / Cancelled when the Termination ended the optimiser).
+// Never throws for planning outcomes. Not thread-safe; separate instances are independent.
+#include <memory>
+#include <string>
+
+#include "henav/core/status.hpp"
+#include "henav/export.hpp"
+#include "henav/plan/hybrid_astar.hpp"
+#include "henav/plan/optimizer.hpp"
+#include "henav/plan/problem.hpp"
+#include "henav/plan/status.hpp"
+#include "henav/plan/termination.hpp"
+#include "henav/plan/trajectory.hpp"
+
+namespace henav::plan {
+
+struct HENAV_API AgPlannerParams {
+  HybridAStarParams front_end{};
+  OptimizerParams optimizer{};
+  // Threshold and hysteresis for labels not given by the front end; ground_height is replaced at
+  // plan() by front_end.floor_height + body.half_height().
+  GroundJudge ground_judge{};
+  bool optimize = true;            // false: return the fitted front-end path (front-end-only baseline)
+  bool fallback_to_front_end = true;  // step 6 above
+  int min_samples = 7;             // EGO: at least 7 initial points
+  double collision_check_dt = 0.0; // s between body checks; 0 = half a map cell at max_vel
+  TrajectoryYawOptions yaw{};
+
+  // Checks every part; the message names the field.
+  Status validate() const;
+};
+
+struct PlanTimings {
+  double front_end_ms = 0.0;
+  double optimize_ms = 0.0;  // rebound stage (guide A*, pairs, L-BFGS, restarts)
+  double refine_ms = 0.0;    // time re-allocation + refinement
+  double total_ms = 0.0;     // whole plan() call, including the fit and the final checks
+};
+
+struct PlanResult {
+  PlanStatus status = PlanStatus::InvalidInput;
+  std::string message;
+  Trajectory trajectory;       // usable when has_path(status)
+  PlanTimings timings;
+  SearchStats search;          // front end
+  OptimizeSummary optimize;    // back end (status InvalidInput when it did not run)
+  bool used_fallback = false;  // the trajectory is the fit of the front-end path, not the optimised one
+  bool front_end_reached_goal = false;
+};
+
+class HENAV_API AgPlanner {
+ public:
+  // Throws henav::Error(InvalidArgument) when params.validate() fails.
+  explicit AgPlanner(const AgPlannerParams& params = {});
+  ~AgPlanner();
+  AgPlanner(AgPlanner&&) noexcept;
+  AgPlanner& operator=(AgPlanner&&) noexcept;
+  AgPlanner(const AgPlanner&) = delete;
+  AgPlanner& operator=(const AgPlanner&) = delete;
+
+  const AgPlannerParams& params() const;
+
+  // start_time: absolute time stamped on the trajectory (its t = 0).
+  PlanResult plan(const PlanningProblem& problem, const Termination& termination = Termination::never(),
+                  double start_time = 0.0);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace henav::plan

@@ -1,0 +1,115 @@
+#pragma once
+// Replanner: EGO-Planner's replan FSM (planner-spec.md §3, item 6) around AgPlanner, driven by
+// explicit calls (no threads, no timers): the caller calls update() at its control rate (EGO:
+// 100 Hz) with the time, odometry and map, and setpoint(t) at the trajectory server's rate.
+//
+// States: Init -> WaitTarget (first update) -> GenNewTraj (goal set) -> ExecTraj.
+//  * GenNewTraj: start = odometry p, v (a = 0); local target = the point of the straight line
+//    start-of-goal -> goal (the global guide) at planning_horizon (7.5 m) from the start, or the
+//    goal. Near the goal the local target is the goal itself or, when the body does not fit
+//    there (checked as the front end checks its goal), the nearest point that fits (up to 1 m),
+//    with the tolerance reduced by the shift. On success -> ExecTraj.
+//  * ExecTraj, on the PLANNED position at t: finished (t > end - 0.01) -> WaitTarget when the
+//    goal is reached, else GenNewTraj (a local target was reached); within no_replan_distance
+//    (2.0 m) of the goal: no replan; within replan_distance (1.5 m) of this trajectory's start:
+//    no replan; else -> ReplanTraj.
+//  * ReplanTraj: start = the trajectory's p, v, a, mode at t. Three-stage fallback: (1) the
+//    local target at the horizon, (2) a local target at half the horizon, (3) the local target
+//    shifted sideways by a seeded random offset growing with consecutive failures (EGO's random
+//    init analogue). Success -> ExecTraj (the new trajectory starts now); failure -> stays,
+//    the old trajectory keeps running.
+//  * Safety check every safety_period (0.05 s): the WHOLE remaining trajectory (EGO: 2/3) is
+//    checked against the map, and in every other update the next emergency_time seconds (so an
+//    imminent hit does not wait for the next period); on a hit the fallback replan runs at once; if it fails and the hit
+//    is less than emergency_time (1 s) ahead -> EmergencyStop, else ReplanTraj.
+//  * EmergencyStop: the stop trajectory at the odometry position (once); when |v_odom| <
+//    stop_speed (0.1 m/s) -> GenNewTraj.
+// A local target inside an obstacle is moved back along the guide line until the body fits.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include <Eigen/Core>
+
+#include "henav/core/status.hpp"
+#include "henav/export.hpp"
+#include "henav/map/occupancy_query.hpp"
+#include "henav/plan/ag_planner.hpp"
+#include "henav/plan/problem.hpp"
+#include "henav/plan/status.hpp"
+#include "henav/plan/trajectory.hpp"
+
+namespace henav::plan {
+
+enum class ReplanState : std::uint8_t { Init = 0, WaitTarget, GenNewTraj, ReplanTraj, ExecTraj, EmergencyStop };
+
+HENAV_API std::string_view to_string(ReplanState state) noexcept;
+
+// Defaults: EGO / HE-Nav launch values (planner-spec.md §3) unless marked "ours".
+struct HENAV_API ReplannerParams {
+  AgPlannerParams planner{};
+  RobotLimits limits{};
+  RobotBody body{};
+  double replan_distance = 1.5;     // m travelled from the trajectory start before a replan (thresh_replan)
+  double no_replan_distance = 2.0;  // m from the goal inside which no replan (thresh_no_replan)
+  double planning_horizon = 7.5;    // m, local target distance
+  double emergency_time = 1.0;      // s: a collision closer than this with no new plan stops the robot
+  double safety_period = 0.05;      // s between safety checks (20 Hz)
+  double stop_speed = 0.1;          // m/s: leave EmergencyStop below this odometry speed
+  double plan_time_limit_ms = 0.0;  // per plan() call; 0 = no limit (deterministic; ours)
+  double min_target_distance = 0.2; // m: closer local targets are not planned to (EGO)
+  double goal_tolerance = 0.3;      // m, used when set_goal gets no tolerance (<= 0)
+  std::uint64_t seed = 1;           // for the third fallback stage
+  Status validate() const;
+};
+
+struct ReplanStep {
+  ReplanState state = ReplanState::Init;  // after this update
+  bool replanned = false;                 // a new trajectory was adopted in this update
+  bool planned = false;                   // plan() ran in this update
+  PlanStatus last_status = PlanStatus::InvalidInput;  // of the last plan() call in this update (or before)
+  PlanTimings timings;                    // of that call
+  std::string message;
+};
+
+struct ReplannerStats {
+  int plan_calls = 0;
+  int new_trajectories = 0;  // GenNewTraj successes
+  int replans = 0;           // ReplanTraj / safety successes
+  int failures = 0;
+  int emergency_stops = 0;
+  int safety_triggers = 0;
+};
+
+class HENAV_API Replanner {
+ public:
+  // Throws henav::Error(InvalidArgument) when params.validate() fails.
+  explicit Replanner(const ReplannerParams& params = {});
+  ~Replanner();
+  Replanner(Replanner&&) noexcept;
+  Replanner& operator=(Replanner&&) noexcept;
+  Replanner(const Replanner&) = delete;
+  Replanner& operator=(const Replanner&) = delete;
+
+  // A new goal (replaces the current one). Returns InvalidArgument-like failure for NaN.
+  Status set_goal(const Goal& goal);
+  // One FSM step. `map` is queried only during the call.
+  ReplanStep update(double now, const State& odometry, const map::OccupancyQuery& map);
+  // The trajectory server: the setpoint of the current trajectory at t (before any trajectory:
+  // the last odometry, at rest).
+  Setpoint setpoint(double t) const;
+
+  ReplanState state() const;
+  const Trajectory& trajectory() const;
+  bool has_trajectory() const;
+  bool goal_reached() const;
+  const ReplannerStats& stats() const;
+  const ReplannerParams& params() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace henav::plan

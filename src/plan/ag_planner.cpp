@@ -1,0 +1,272 @@
+#include "henav/plan/ag_planner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <sstream>
+#include <utility>
+#include <vector>
+
+#include "henav/core/error.hpp"
+
+namespace henav::plan {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The front-end path at time t (clamped), from its analytic segments.
+PathSample eval_path(const SearchResult& r, double t) {
+  const std::vector<PathSegment>& segs = r.segments;
+  std::size_t i = 0;
+  while (i + 1 < segs.size() && t >= segs[i + 1].t0) ++i;
+  return segs[i].evaluate(t - segs[i].t0);
+}
+
+// The floor is a hard limit: ground control points sit at ground_z and no control point goes
+// below it, so (convex hull) no point of the B-spline does. The map's floor is not inflated and
+// the body check shrinks the body by 1 mm, so a take-off/landing span dipping a fraction of a
+// millimetre below ground_z would pass the map check yet touch the true floor.
+void hold_floor(Eigen::MatrixXd& q, const std::vector<Mode>& modes, double ground_z) {
+  for (int i = 0; i < q.cols(); ++i) {
+    const bool ground = static_cast<std::size_t>(i) < modes.size() && modes[static_cast<std::size_t>(i)] == Mode::Ground;
+    q(2, i) = ground ? ground_z : std::max(q(2, i), ground_z);
+  }
+}
+
+struct Fit {
+  Eigen::MatrixXd q;
+  double ts = 0.0;
+  std::vector<Mode> modes;
+  BoundaryDerivatives bd;
+};
+
+// Uniform samples of the path at ts' = T / n <= ts_max (n >= min_samples - 1), least-squares
+// cubic through them with the path's boundary derivatives; control point i takes the mode of
+// sample i - 1, ground points at ground_z.
+Fit fit_path(const SearchResult& r, double ts_max, int min_samples, double ground_z) {
+  Fit f;
+  const double T = r.duration();
+  const int n = std::max(std::max(1, min_samples - 1), static_cast<int>(std::ceil(T / ts_max - 1e-9)));
+  f.ts = T / n;
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Mode> sample_modes;
+  pts.reserve(static_cast<std::size_t>(n) + 1);
+  for (int k = 0; k <= n; ++k) {
+    const PathSample s = eval_path(r, k == n ? T : k * f.ts);
+    // The end is the last node's mode (a landing segment is flown but ends on the ground).
+    const Mode mode = k == n && !r.path.empty() ? r.path.back().mode : s.mode;
+    pts.push_back(s.p);
+    if (k == n && mode == Mode::Ground) pts.back().z() = ground_z;
+    sample_modes.push_back(mode);
+  }
+  const PathSample s0 = eval_path(r, 0.0), s1 = eval_path(r, T);
+  BoundaryDerivatives bd;
+  bd.start_vel = s0.v;
+  bd.start_acc = s0.a;
+  bd.end_vel = s1.v;
+  bd.end_acc = s1.a;
+  f.q = UniformBspline::parameterize_to_bspline(f.ts, pts, bd);
+  f.bd = bd;
+  const int cps = static_cast<int>(f.q.cols());
+  f.modes.resize(static_cast<std::size_t>(cps));
+  for (int i = 0; i < cps; ++i) {
+    const Mode m = sample_modes[static_cast<std::size_t>(std::clamp(i - 1, 0, n))];
+    f.modes[static_cast<std::size_t>(i)] = m;
+  }
+  hold_floor(f.q, f.modes, ground_z);
+  return f;
+}
+
+// The fallback re-fits the front-end path at ts' / div, div = 1..kMaxFitDivisions: denser knots
+// hug the (collision-free) path more closely in tight places.
+constexpr int kMaxFitDivisions = 6;
+
+bool path_collision_free(const SearchResult& r, const map::OccupancyQuery& m, const RobotBody& body, double dt, int k) {
+  for (const PathSample& s : r.sample(dt))
+    if (body_collides(m, body, s.p, s.yaw, k)) return false;
+  return true;
+}
+
+}  // namespace
+
+Status AgPlannerParams::validate() const {
+  if (Status s = front_end.validate(); !s) return Status::failure("AgPlannerParams.front_end: " + s.message());
+  if (Status s = optimizer.validate(); !s) return Status::failure("AgPlannerParams.optimizer: " + s.message());
+  if (!(std::isfinite(ground_judge.threshold) && ground_judge.threshold > 0.0))
+    return Status::failure("AgPlannerParams.ground_judge.threshold must be finite and > 0");
+  if (!(std::isfinite(ground_judge.hysteresis) && ground_judge.hysteresis >= 0.0 &&
+        ground_judge.hysteresis < ground_judge.threshold))
+    return Status::failure("AgPlannerParams.ground_judge.hysteresis must be in [0, threshold)");
+  if (min_samples < 2) return Status::failure("AgPlannerParams.min_samples must be >= 2");
+  if (!(std::isfinite(collision_check_dt) && collision_check_dt >= 0.0))
+    return Status::failure("AgPlannerParams.collision_check_dt must be finite and >= 0");
+  if (!(yaw.stopped_speed >= 0.0 && yaw.look_ahead_s >= 0.0 && yaw.min_look_ahead_m >= 0.0 &&
+        yaw.max_aerial_yaw_rate > 0.0 && std::isfinite(yaw.max_aerial_yaw_rate)))
+    return Status::failure("AgPlannerParams.yaw: speeds and distances must be >= 0, the rate > 0");
+  return Status::ok();
+}
+
+struct AgPlanner::Impl {
+  explicit Impl(const AgPlannerParams& p) : params(p), front(p.front_end), opt(p.optimizer) {}
+  AgPlannerParams params;
+  HybridAStar front;
+  BsplineOptimizer opt;
+};
+
+namespace {
+const AgPlannerParams& checked(const AgPlannerParams& p) {
+  if (Status s = p.validate(); !s) throw Error(ErrorCode::InvalidArgument, s.message());
+  return p;
+}
+}  // namespace
+
+AgPlanner::AgPlanner(const AgPlannerParams& params) : impl_(std::make_unique<Impl>(checked(params))) {}
+AgPlanner::~AgPlanner() = default;
+AgPlanner::AgPlanner(AgPlanner&&) noexcept = default;
+AgPlanner& AgPlanner::operator=(AgPlanner&&) noexcept = default;
+
+const AgPlannerParams& AgPlanner::params() const { return impl_->params; }
+
+PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& termination, double start_time) {
+  const auto t_start = Clock::now();
+  PlanResult out;
+  auto finish = [&](PlanStatus st, std::string msg) -> PlanResult {
+    out.status = st;
+    out.message = std::move(msg);
+    out.timings.total_ms = ms_since(t_start);
+    return std::move(out);
+  };
+  if (Status s = problem.validate(); !s) return finish(PlanStatus::InvalidInput, s.message());
+  if (!std::isfinite(start_time)) return finish(PlanStatus::InvalidInput, "start_time is not finite");
+  const AgPlannerParams& P = impl_->params;
+  const double ground_z = P.front_end.floor_height + problem.body.half_height();
+  const GroundJudge judge{ground_z, P.ground_judge.threshold, P.ground_judge.hysteresis};
+  const map::OccupancyQuery& m = *problem.map;
+  const double res = m.resolution() > 0.0 ? m.resolution() : 0.1;
+  const double check_dt = P.collision_check_dt > 0.0 ? P.collision_check_dt : 0.25 * res / problem.limits.max_vel;
+  // The body grown by the front end's margin: absorbs the sampling and the map's cell rounding.
+  RobotBody check_body = problem.body;
+  check_body.box_size.array() += 2.0 * P.front_end.body_margin;
+  check_body.cylinder_radius += P.front_end.body_margin;
+  check_body.cylinder_height += 2.0 * P.front_end.body_margin;
+  const std::optional<double> yaw0 = problem.start.yaw;
+
+  try {
+    // 1. Front end.
+    const auto t_fe = Clock::now();
+    const SearchResult path = impl_->front.search(problem, termination);
+    out.timings.front_end_ms = ms_since(t_fe);
+    out.search = path.stats;
+    if (!has_path(path.status)) return finish(path.status, "front end: " + path.message);
+    out.front_end_reached_goal = path.status == PlanStatus::Success;
+    const PlanStatus fe_status = path.status;
+    const double T = path.duration();
+    if (path.segments.empty() || !(T > 1e-6)) {
+      Eigen::Vector3d p = problem.start.p;
+      if (problem.start.mode == Mode::Ground) p.z() = ground_z;
+      out.trajectory = Trajectory::stop_at(p, problem.start.mode, start_time, yaw0.value_or(0.0));
+      return finish(fe_status, "start within the goal tolerance: hold the start");
+    }
+
+    // 2-3. Initial control points and modes.
+    const double ts = P.optimizer.knot_interval_for(problem.limits.max_vel);
+    const Fit fit = fit_path(path, ts, P.min_samples, ground_z);
+    auto make_traj = [&](Eigen::MatrixXd q, double dt, std::vector<Mode> modes) {
+      hold_floor(q, modes, ground_z);
+      return Trajectory(UniformBspline(q, dt), std::move(modes), start_time, judge, yaw0, P.yaw);
+    };
+    auto usable = [&](const Trajectory& tr, std::string* why) {
+      const FeasibilityReport f = tr.check_feasibility(problem.limits, P.optimizer.feasibility_tolerance);
+      if (!f.feasible) {
+        std::ostringstream s;
+        s << "exceeds the limits (max |v| " << f.max_vel << ", max |a| " << f.max_acc << ")";
+        *why = s.str();
+        return false;
+      }
+      const CollisionReport c = tr.check_collision(m, check_body, check_dt, -1e300, P.front_end.map_inflation_cells);
+      if (!c.collision_free) {
+        std::ostringstream s;
+        s << "collides at t = " << (c.first_collision_t - start_time) << " s, p = " << c.first_collision_p.transpose();
+        *why = s.str();
+        return false;
+      }
+      return true;
+    };
+
+    // 4-5. Rebound optimisation + refinement, whole-trajectory check.
+    std::string opt_problem;
+    PlanStatus fail_status = PlanStatus::OptimizerFailed;
+    if (P.optimize) {
+      OptimizeProblem op;
+      op.map = &m;
+      op.knot_interval = fit.ts;
+      op.limits = problem.limits;
+      op.modes = fit.modes;
+      op.ground_judge = judge;
+      out.optimize = impl_->opt.optimize(fit.q, op, termination);
+      out.timings.optimize_ms = out.optimize.rebound_ms;
+      out.timings.refine_ms = out.optimize.refine_ms;
+      const OptimizeStatus os = out.optimize.status;
+      if (os == OptimizeStatus::Converged || os == OptimizeStatus::MaxIterations) {
+        Trajectory tr = make_traj(out.optimize.control_points, out.optimize.knot_interval, out.optimize.modes);
+        std::string why;
+        if (usable(tr, &why)) {
+          out.trajectory = std::move(tr);
+          return finish(fe_status, fe_status == PlanStatus::Success ? "optimised" : "optimised (front end: " + path.message + ")");
+        }
+        opt_problem = "optimised trajectory " + why;
+      } else {
+        opt_problem = "optimiser " + std::string(to_string(os)) + ": " + out.optimize.message;
+        fail_status = to_plan_status(os);
+        if (fail_status == PlanStatus::Success) fail_status = PlanStatus::OptimizerFailed;
+      }
+    } else {
+      opt_problem = "optimisation disabled";
+    }
+
+    // 6. Fallback: the fit of the front-end path when that path is collision-free.
+    if (P.fallback_to_front_end || !P.optimize) {
+      if (path_collision_free(path, m, check_body, check_dt, P.front_end.map_inflation_cells)) {
+        std::string why;
+        for (int div = 1; div <= kMaxFitDivisions; ++div) {
+          const Fit f = div == 1 ? fit : fit_path(path, ts / div, P.min_samples, ground_z);
+          // The path's bang-bang accelerations make the fit overshoot a little: EGO's time
+          // re-allocation (same control point count) until within limits, ground z held.
+          UniformBspline sp(f.q, f.ts);
+          for (int round = 0; round < 3; ++round) {
+            const FeasibilityReport fr =
+                sp.check_feasibility(problem.limits.max_vel, problem.limits.max_acc, P.optimizer.feasibility_tolerance);
+            if (fr.feasible) break;
+            UniformBspline re = sp.reallocate_time(fr.ratio * 1.02, f.bd);
+            if (re.num_control_points() != static_cast<int>(f.modes.size())) break;
+            Eigen::MatrixXd q = re.control_points();
+            hold_floor(q, f.modes, ground_z);
+            sp = UniformBspline(q, re.knot_interval());
+          }
+          Trajectory tr = make_traj(sp.control_points(), sp.knot_interval(), f.modes);
+          if (usable(tr, &why)) {
+            out.trajectory = std::move(tr);
+            out.used_fallback = P.optimize;
+            return finish(fe_status, opt_problem + "; using the B-spline fitted to the front-end path");
+          }
+        }
+        opt_problem += "; the front-end fit " + why;
+      } else {
+        opt_problem += "; the front-end path itself collides";
+      }
+    }
+    if (!P.optimize) fail_status = PlanStatus::OptimizerFailed;
+    return finish(fail_status, opt_problem);
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    return finish(PlanStatus::OptimizerFailed, std::string("internal error: ") + e.what());
+  }
+}
+
+}  // namespace henav::plan

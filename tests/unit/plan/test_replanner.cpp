@@ -1,0 +1,123 @@
+// Replanner: EGO's FSM driven by explicit updates; closed loop with perfect tracking in a room,
+// emergency stop when a wall appears, bad inputs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "agp_test_util.hpp"
+#include "henav/core/error.hpp"
+#include "henav/plan/replanner.hpp"
+
+namespace henav::plan {
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+State odom_of(const Setpoint& s) {
+  State o;
+  o.p = s.p;
+  o.v = s.v;
+  o.a = s.a;
+  o.mode = s.mode;
+  o.yaw = s.yaw;
+  return o;
+}
+
+TEST(Replanner, ParamsAndBadInputs) {
+  ReplannerParams p;
+  EXPECT_TRUE(p.validate().is_ok());
+  EXPECT_DOUBLE_EQ(p.replan_distance, 1.5);
+  EXPECT_DOUBLE_EQ(p.no_replan_distance, 2.0);
+  EXPECT_DOUBLE_EQ(p.planning_horizon, 7.5);
+  EXPECT_DOUBLE_EQ(p.emergency_time, 1.0);
+  p.planning_horizon = -1.0;
+  EXPECT_NE(p.validate().message().find("planning_horizon"), std::string::npos);
+  EXPECT_THROW(Replanner{p}, Error);
+  Replanner r;
+  EXPECT_EQ(r.state(), ReplanState::Init);
+  Goal g;
+  g.p = V3(std::nan(""), 0, 0);
+  EXPECT_FALSE(r.set_goal(g).is_ok());
+  const auto grid = test::grid_from_world(test::box_world({}, Aabb{V3(-1, -3, 0), V3(8, 3, 2.6)}),
+                                          Aabb{V3(-1, -3, 0), V3(8, 3, 2.6)});
+  State o;
+  o.p = V3(0, 0, 0.1);
+  EXPECT_EQ(r.update(0.0, o, *grid).state, ReplanState::WaitTarget);  // no goal yet
+  o.p.x() = std::nan("");
+  EXPECT_EQ(r.update(0.01, o, *grid).last_status, PlanStatus::InvalidInput);
+  EXPECT_EQ(to_string(ReplanState::EmergencyStop), "EMERGENCY_STOP");
+}
+
+TEST(Replanner, ReachesTheGoalAcrossTheRoomWithPerfectTracking) {
+  // 12 m across the barrier: beyond the 7.5 m horizon, so local targets and replans are needed.
+  const test::AgScene s = test::make_ag_scene(sim::WorldKind::Room, 1, 6.0);
+  const RobotBody robot;
+  ASSERT_FALSE(s.world.collides(robot, Pose::from_xyz_yaw(s.goal, 0.0))) << "goal " << s.goal.transpose();
+  ASSERT_FALSE(s.world.collides(robot, Pose::from_xyz_yaw(s.start, 0.0))) << "start " << s.start.transpose();
+  Replanner rp;
+  Goal g;
+  g.p = s.goal;
+  ASSERT_TRUE(rp.set_goal(g).is_ok());
+  State odom;
+  odom.p = s.start;
+  odom.yaw = 0.0;
+  const RobotBody body;
+  double t = 0.0;
+  int replans_seen = 0;
+  bool collided = false;
+  for (; t < 60.0 && !rp.goal_reached(); t += 0.02) {
+    const ReplanStep step = rp.update(t, odom, *s.grid);
+    if (step.replanned) ++replans_seen;
+    ASSERT_NE(step.state, ReplanState::EmergencyStop) << step.message;
+    const Setpoint sp = rp.setpoint(t + 0.02);
+    if (!collided && s.world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
+    odom = odom_of(sp);  // perfect tracking
+  }
+  EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state());
+  EXPECT_FALSE(collided);
+  EXPECT_EQ(rp.state(), ReplanState::WaitTarget);
+  EXPECT_LE((odom.p - V3(s.goal.x(), s.goal.y(), 0.1)).norm(), 0.35);
+  EXPECT_EQ(odom.mode, Mode::Ground);
+  EXPECT_GE(rp.stats().new_trajectories, 1);
+  EXPECT_GE(rp.stats().replans, 1);  // distance-triggered replans
+  EXPECT_EQ(replans_seen, rp.stats().new_trajectories + rp.stats().replans);
+  EXPECT_EQ(rp.stats().emergency_stops, 0);
+}
+
+TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
+  const Aabb region{V3(-1, -3, 0), V3(10, 3, 2.6)};
+  const auto empty = test::grid_from_world(test::box_world({}, region), region);
+  ReplannerParams params;
+  params.planner.front_end.pool_size = 3000;  // fail fast once boxed in
+  Replanner rp(params);
+  Goal g;
+  g.p = V3(8, 0, 0.1);
+  ASSERT_TRUE(rp.set_goal(g).is_ok());
+  State odom;
+  odom.p = V3(0, 0, 0.1);
+  odom.yaw = 0.0;
+  double t = 0.0;
+  for (; t < 1.0; t += 0.02) {
+    rp.update(t, odom, *empty);
+    odom = odom_of(rp.setpoint(t + 0.02));
+  }
+  ASSERT_EQ(rp.state(), ReplanState::ExecTraj);
+  ASSERT_GT(odom.v.norm(), 0.3);
+  // A floor-to-ceiling wall across the whole map 0.8 m ahead, and one behind: boxed in.
+  const double x = odom.p.x();
+  const sim::World boxed = test::box_world({{V3(x + 0.8, -3.5, 0.0), V3(x + 1.0, 3.5, 2.6)},
+                                             {V3(x - 1.0, -3.5, 0.0), V3(x - 0.8, 3.5, 2.6)}}, region);
+  const auto grid = test::grid_from_world(boxed, region);
+  const ReplanStep step = rp.update(t, odom, *grid);
+  EXPECT_EQ(step.state, ReplanState::EmergencyStop) << step.message;
+  EXPECT_GE(rp.stats().safety_triggers, 1);
+  EXPECT_EQ(rp.stats().emergency_stops, 1);
+  EXPECT_LE((rp.setpoint(t + 1.0).p - odom.p).norm(), 1e-9);  // holds the position
+  EXPECT_EQ(rp.setpoint(t + 1.0).v.norm(), 0.0);
+  State still = odom;
+  still.v.setZero();
+  EXPECT_NE(rp.update(t + 0.5, still, *grid).state, ReplanState::EmergencyStop);  // at rest -> GEN_NEW_TRAJ
+}
+
+}  // namespace
+}  // namespace henav::plan
