@@ -19,7 +19,7 @@
 
 namespace henav::ssc {
 
-struct RulebookGeometry {
+struct HENAV_API RulebookGeometry {
   int kernel_size = 3;  // odd, 1..7
   int stride = 1;       // submanifold: must be 1
   int dilation = 1;     // >= 1

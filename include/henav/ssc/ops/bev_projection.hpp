@@ -14,7 +14,7 @@
 
 namespace henav::ssc {
 
-struct BevProjectionParams {
+struct HENAV_API BevProjectionParams {
   int channels = 0;
   Status validate() const;
 };

@@ -25,7 +25,7 @@ namespace henav::ssc {
 
 enum class Activation : std::uint8_t { None = 0, Relu = 1, LeakyRelu = 2 };
 
-struct SubmConv3dParams {
+struct HENAV_API SubmConv3dParams {
   int in_channels = 0;
   int out_channels = 0;
   int kernel_size = 3;  // odd, 1..7

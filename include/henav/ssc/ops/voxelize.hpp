@@ -19,7 +19,7 @@
 
 namespace henav::ssc {
 
-struct VoxelizeParams {
+struct HENAV_API VoxelizeParams {
   std::array<float, 3> lim_min{0.0f, -25.6f, -2.0f};
   std::array<float, 3> lim_max{51.2f, 25.6f, 4.4f};
   std::array<int, 3> size{256, 256, 32};  // voxels at scale 1 (x, y, z)
