@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DHENAV_BUILD_TESTS=OFF -DHENAV_BUILD_BENCHMARKS=OFF >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DHENAV_BUILD_CLI=ON >/dev/null
 cmake --build build -j"$(nproc)" --target henav_cli
 out="${HENAV_OUT:-out}"
 mkdir -p "$out"

@@ -12,10 +12,12 @@ if [[ "${1:-}" == "--sanitize" ]]; then
         -DHENAV_BUILD_BENCHMARKS=OFF -DHENAV_BUILD_CLI=ON >/dev/null
   cmake --build build-asan -j"$jobs"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --test-dir build-asan -L unit --output-on-failure -j"$jobs"
+    ctest --test-dir build-asan -L unit --output-on-failure --no-tests=error -j"$jobs"
 else
   ./scripts/install-deps.sh
-  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+  # Options are explicit: scripts/run.sh configures the same folder without tests.
+  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DHENAV_BUILD_TESTS=ON -DHENAV_BUILD_CLI=ON \
+        -DHENAV_BUILD_BENCHMARKS=ON >/dev/null
   cmake --build build -j"$jobs"
-  ctest --test-dir build -LE slow --output-on-failure -j"$jobs"
+  ctest --test-dir build -LE slow --output-on-failure --no-tests=error -j"$jobs"
 fi
