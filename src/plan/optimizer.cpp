@@ -469,8 +469,15 @@ struct BsplineOptimizer::Impl {
       numeric_error = true;
       if (message) *message = "NLopt out of memory";
     } catch (const std::runtime_error& e) {
-      numeric_error = true;
-      if (message) *message = std::string("NLopt failure: ") + e.what();
+      // NLOPT_FAILURE from LD_LBFGS is its line search giving up, like roundoff_limited: with
+      // a finite best point, use it and let the collision and feasibility checks that follow
+      // judge it. Without one it is a real failure.
+      if (std::isfinite(best_f)) {
+        end = RunEnd::Converged;
+      } else {
+        numeric_error = true;
+        if (message) *message = std::string("NLopt failure: ") + e.what();
+      }
     }
     opt = nullptr;
     switch (stop) {

@@ -106,6 +106,23 @@ TEST(AgPlanner, FliesOverTheRoomBarrierAndLandsAfterIt) {
   }
 }
 
+// NLopt's L-BFGS reports a stalled line search as a generic failure (NLOPT_FAILURE, thrown as
+// std::runtime_error); with a finite best point that is the solver's answer, to be judged by the
+// collision and feasibility checks, not a numerical failure.
+TEST(AgPlanner, StalledLineSearchIsNotANumericalFailure) {
+  int optimised = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SCOPED_TRACE(seed);
+    const test::AgScene s = test::make_ag_scene(sim::WorldKind::Room, seed);
+    AgPlanner planner;
+    const PlanResult r = planner.plan(problem_for(*s.grid, s.start, s.goal), Termination::never(), 0.0);
+    if (r.optimize.status == OptimizeStatus::InvalidInput) continue;  // the optimiser did not run
+    ++optimised;
+    EXPECT_NE(r.optimize.status, OptimizeStatus::NumericalFailure) << r.optimize.message;
+  }
+  EXPECT_GE(optimised, 3);
+}
+
 const Aabb kRegion{V3(-1.0, -3.0, 0.0), V3(8.0, 3.0, 2.6)};
 
 TEST(AgPlanner, DrivesAroundAShortWallAndFliesOverAFullWidthOne) {
