@@ -7,6 +7,8 @@ function(henav_add_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark benchmark::benchmark_main)
+  # Benchmarks share shape tables and scene builders with the tests.
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   henav_setup_target(${name})
   if(HENAV_BUILD_TESTS)
     # Smoke only: catches crashes, measures nothing.

@@ -1,5 +1,6 @@
 #pragma once
 // Shared helpers for the henav::map tests.
+#include "test_seed.hpp"
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -17,8 +18,7 @@ namespace henav::map::test {
 
 // Seed from HENAV_TEST_SEED (printed by the tests on failure), default 12345.
 inline std::uint32_t test_seed() {
-  const char* s = std::getenv("HENAV_TEST_SEED");
-  return s ? static_cast<std::uint32_t>(std::strtoul(s, nullptr, 10)) : 12345u;
+  return static_cast<std::uint32_t>(henav_test::seed_from_env(12345u));
 }
 
 inline float logit(double p) { return static_cast<float>(std::log(p / (1.0 - p))); }

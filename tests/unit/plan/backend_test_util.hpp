@@ -1,6 +1,7 @@
 #pragma once
 // Helpers for the henav::plan back-end tests: seeds, random control points, finite-difference
 // gradients and small occupancy maps built from boxes or from a simulated World.
+#include "test_seed.hpp"
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -17,8 +18,7 @@ namespace henav::plan::test {
 
 // Seed from HENAV_TEST_SEED (tests print it on failure), default 12345.
 inline std::uint32_t test_seed() {
-  const char* s = std::getenv("HENAV_TEST_SEED");
-  return s ? static_cast<std::uint32_t>(std::strtoul(s, nullptr, 10)) : 12345u;
+  return static_cast<std::uint32_t>(henav_test::seed_from_env(12345u));
 }
 
 // A wiggly 3 x n polyline along +x with random offsets of +-jitter.

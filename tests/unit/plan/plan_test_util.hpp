@@ -2,6 +2,7 @@
 // Shared helpers for the henav::plan tests: a small dense OccupancyQuery grid (GridMap) filled from
 // a sim::World, a LocalMap filled from a World, hand-built box worlds, and a path checker that
 // verifies a searched path against the true world with World::collides.
+#include "test_seed.hpp"
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -22,8 +23,7 @@ namespace henav::plan::test {
 
 // Seed from HENAV_TEST_SEED (print it with SCOPED_TRACE), default 12345.
 inline std::uint64_t test_seed(std::uint64_t fallback = 12345u) {
-  const char* s = std::getenv("HENAV_TEST_SEED");
-  return s ? static_cast<std::uint64_t>(std::strtoull(s, nullptr, 10)) : fallback;
+  return henav_test::seed_from_env(fallback);
 }
 
 // Dense grid over `region` with cells aligned to multiples of the resolution (as LocalMap), cube

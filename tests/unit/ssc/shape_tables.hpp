@@ -2,6 +2,7 @@
 // Shape tables shared by the dense-kernel unit tests and benchmarks, plus small helpers
 // (seeded random fill, aligned buffers, error metrics). Real shapes follow lbscnet-spec
 // 2.2 / 2.3 (batch 1).
+#include "test_seed.hpp"
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -106,8 +107,7 @@ inline const std::vector<BinaryConvCase>& binary_conv_cases() {
 
 // Seed from HENAV_TEST_SEED (tests print it on failure), default 20240917.
 inline std::uint32_t test_seed() {
-  const char* s = std::getenv("HENAV_TEST_SEED");
-  return s != nullptr ? static_cast<std::uint32_t>(std::strtoul(s, nullptr, 10)) : 20240917u;
+  return static_cast<std::uint32_t>(henav_test::seed_from_env(20240917u));
 }
 
 inline std::vector<float> random_vector(std::size_t n, std::mt19937& rng, float lo = -1.0f,

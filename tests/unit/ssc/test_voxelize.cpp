@@ -1,3 +1,4 @@
+#include "test_seed.hpp"
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,8 +14,7 @@ using namespace henav::ssc;
 
 namespace {
 unsigned test_seed() {
-  const char* s = std::getenv("HENAV_TEST_SEED");
-  return s ? static_cast<unsigned>(std::strtoul(s, nullptr, 10)) : 20240611u;
+  return static_cast<unsigned>(henav_test::seed_from_env(20240611u));
 }
 
 Voxelization run_once(const VoxelizeParams& p, const std::vector<float>& pts, bool reference) {
