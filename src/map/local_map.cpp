@@ -243,18 +243,22 @@ void LocalMap::shift_axis(int axis, int d) {
         }
   };
 
-  // 1. Leaving cells within r of the kept part remove their contribution from it.
-  if (r > 0) {
+  // Cells of slab [src_lo, src_hi) within r of the adjacent slab [dst_lo, dst_hi) add (or, with
+  // remove, take back) their inflation there. src lies below dst when d > 0, above when d < 0.
+  auto exchange = [&](int src_lo, int src_hi, int dst_lo, int dst_hi, bool remove) {
+    if (r <= 0) return;
     int clip_lo[3] = {lo[0], lo[1], lo[2]}, clip_hi[3] = {hi[0], hi[1], hi[2]};
-    clip_lo[axis] = keep_lo;
-    clip_hi[axis] = keep_hi;
-    const int a_lo = d > 0 ? std::max(leave_lo, leave_hi - r) : leave_lo;
-    const int a_hi = d > 0 ? leave_hi : std::min(leave_hi, leave_lo + r);
+    clip_lo[axis] = dst_lo;
+    clip_hi[axis] = dst_hi;
+    const int a_lo = d > 0 ? std::max(src_lo, src_hi - r) : src_lo;
+    const int a_hi = d > 0 ? src_hi : std::min(src_hi, src_lo + r);
     for_slab(a_lo, a_hi, [&](int gx, int gy, int gz, std::size_t i) {
       const std::uint32_t delta = contribution(i);
-      if (delta) bump_kernel(gx, gy, gz, 0u - delta, clip_lo, clip_hi);
+      if (delta) bump_kernel(gx, gy, gz, remove ? 0u - delta : delta, clip_lo, clip_hi);
     });
-  }
+  };
+  // 1. Leaving cells within r of the kept part remove their contribution from it.
+  exchange(leave_lo, leave_hi, keep_lo, keep_hi, true);
   // 2. Clear the leaving slab.
   for_slab(leave_lo, leave_hi, [&](int, int, int, std::size_t i) { reset_cell(static_cast<std::ptrdiff_t>(i)); });
   // 3. Move.
@@ -266,17 +270,7 @@ void LocalMap::shift_axis(int axis, int d) {
     hi[a] = origin_[a] + n_[a];
   }
   // 4. Kept cells within r of the entering slab add their contribution to it.
-  if (r > 0) {
-    int clip_lo[3] = {lo[0], lo[1], lo[2]}, clip_hi[3] = {hi[0], hi[1], hi[2]};
-    clip_lo[axis] = enter_lo;
-    clip_hi[axis] = enter_hi;
-    const int a_lo = d > 0 ? std::max(keep_lo, keep_hi - r) : keep_lo;
-    const int a_hi = d > 0 ? keep_hi : std::min(keep_hi, keep_lo + r);
-    for_slab(a_lo, a_hi, [&](int gx, int gy, int gz, std::size_t i) {
-      const std::uint32_t delta = contribution(i);
-      if (delta) bump_kernel(gx, gy, gz, delta, clip_lo, clip_hi);
-    });
-  }
+  exchange(keep_lo, keep_hi, enter_lo, enter_hi, false);
 }
 
 // ---------------------------------------------------------------------------------------------
