@@ -49,10 +49,11 @@ const ReplannerParams& checked(const ReplannerParams& p) {
 }  // namespace
 
 struct Replanner::Impl {
-  explicit Impl(const ReplannerParams& p) : params(p), planner(p.planner), rng(p.seed) {}
+  Impl(const ReplannerParams& p, std::unique_ptr<LocalPlanner> pl)
+      : params(p), planner(pl ? std::move(pl) : std::make_unique<AgPlanner>(p.planner)), rng(p.seed) {}
 
   ReplannerParams params;
-  AgPlanner planner;
+  std::unique_ptr<LocalPlanner> planner;
   std::mt19937_64 rng;
   ReplanState state = ReplanState::Init;
   std::optional<Goal> goal;
@@ -168,7 +169,7 @@ struct Replanner::Impl {
     const Termination term =
         params.plan_time_limit_ms > 0.0 ? Termination::after(params.plan_time_limit_ms) : Termination::never();
     ++stats.plan_calls;
-    PlanResult r = planner.plan(pb, term, now);
+    PlanResult r = planner->plan(pb, term, now);
     last_status = r.status;
     last_timings = r.timings;
     return r;
@@ -236,7 +237,9 @@ struct Replanner::Impl {
   }
 };
 
-Replanner::Replanner(const ReplannerParams& params) : impl_(std::make_unique<Impl>(checked(params))) {}
+Replanner::Replanner(const ReplannerParams& params) : impl_(std::make_unique<Impl>(checked(params), nullptr)) {}
+Replanner::Replanner(const ReplannerParams& params, std::unique_ptr<LocalPlanner> planner)
+    : impl_(std::make_unique<Impl>(checked(params), std::move(planner))) {}
 Replanner::~Replanner() = default;
 Replanner::Replanner(Replanner&&) noexcept = default;
 Replanner& Replanner::operator=(Replanner&&) noexcept = default;
@@ -379,5 +382,6 @@ bool Replanner::has_trajectory() const { return impl_->has_traj; }
 bool Replanner::goal_reached() const { return impl_->reached; }
 const ReplannerStats& Replanner::stats() const { return impl_->stats; }
 const ReplannerParams& Replanner::params() const { return impl_->params; }
+LocalPlanner& Replanner::planner() { return *impl_->planner; }
 
 }  // namespace henav::plan

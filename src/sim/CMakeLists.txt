@@ -8,5 +8,9 @@ henav_add_library(sim
     depth_camera.cpp
     png.cpp
     svg.cpp
-  PUBLIC_DEPS henav::core
+    trial.cpp
+    campaign.cpp
+    report.cpp
+    trial_svg.cpp
+  PUBLIC_DEPS henav::core henav::plan
   PRIVATE_DEPS fcl)

@@ -28,6 +28,7 @@
 #include "henav/core/status.hpp"
 #include "henav/export.hpp"
 #include "henav/plan/hybrid_astar.hpp"
+#include "henav/plan/local_planner.hpp"
 #include "henav/plan/optimizer.hpp"
 #include "henav/plan/problem.hpp"
 #include "henav/plan/status.hpp"
@@ -52,25 +53,7 @@ struct HENAV_API AgPlannerParams {
   Status validate() const;
 };
 
-struct PlanTimings {
-  double front_end_ms = 0.0;
-  double optimize_ms = 0.0;  // rebound stage (guide A*, pairs, L-BFGS, restarts)
-  double refine_ms = 0.0;    // time re-allocation + refinement
-  double total_ms = 0.0;     // whole plan() call, including the fit and the final checks
-};
-
-struct PlanResult {
-  PlanStatus status = PlanStatus::InvalidInput;
-  std::string message;
-  Trajectory trajectory;       // usable when has_path(status)
-  PlanTimings timings;
-  SearchStats search;          // front end
-  OptimizeSummary optimize;    // back end (status InvalidInput when it did not run)
-  bool used_fallback = false;  // the trajectory is the fit of the front-end path, not the optimised one
-  bool front_end_reached_goal = false;
-};
-
-class HENAV_API AgPlanner {
+class HENAV_API AgPlanner final : public LocalPlanner {
  public:
   // Throws henav::Error(InvalidArgument) when params.validate() fails.
   explicit AgPlanner(const AgPlannerParams& params = {});
@@ -84,7 +67,8 @@ class HENAV_API AgPlanner {
 
   // start_time: absolute time stamped on the trajectory (its t = 0).
   PlanResult plan(const PlanningProblem& problem, const Termination& termination = Termination::never(),
-                  double start_time = 0.0);
+                  double start_time = 0.0) override;
+  std::string_view name() const override { return "ag"; }
 
  private:
   struct Impl;

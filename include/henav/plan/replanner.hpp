@@ -36,6 +36,7 @@
 #include "henav/export.hpp"
 #include "henav/map/occupancy_query.hpp"
 #include "henav/plan/ag_planner.hpp"
+#include "henav/plan/local_planner.hpp"
 #include "henav/plan/problem.hpp"
 #include "henav/plan/status.hpp"
 #include "henav/plan/trajectory.hpp"
@@ -86,6 +87,9 @@ class HENAV_API Replanner {
  public:
   // Throws henav::Error(InvalidArgument) when params.validate() fails.
   explicit Replanner(const ReplannerParams& params = {});
+  // Runs `planner` instead of an AgPlanner built from params.planner (null: that AgPlanner). The
+  // FSM still uses params.planner's front_end floor height, body margin and ground judge.
+  Replanner(const ReplannerParams& params, std::unique_ptr<LocalPlanner> planner);
   ~Replanner();
   Replanner(Replanner&&) noexcept;
   Replanner& operator=(Replanner&&) noexcept;
@@ -106,6 +110,7 @@ class HENAV_API Replanner {
   bool goal_reached() const;
   const ReplannerStats& stats() const;
   const ReplannerParams& params() const;
+  LocalPlanner& planner();
 
  private:
   struct Impl;

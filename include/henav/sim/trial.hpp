@@ -1,0 +1,91 @@
+#pragma once
+// Trials (issue 5 §2): one seeded world, start, goal and method, run in simulated time. The
+// camera (or truth sensing) renders at 30 Hz from the robot's pose, the Pipeline plans, the
+// robot follows the setpoints (perfect tracking by default, optional seeded tracking noise),
+// until the goal is reached (within goal_tolerance), the robot body collides with the true
+// world (FCL against the primitives), or the timeout. Deterministic: the same spec gives the
+// same result, whatever the wall-clock speed of the machine (the Pipeline runs in stepped mode).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "henav/core/status.hpp"
+#include "henav/export.hpp"
+#include "henav/plan/status.hpp"
+#include "henav/sim/depth_camera.hpp"
+#include "henav/sim/world.hpp"
+
+namespace henav::sim {
+
+// The methods compared side by side (issue 5 §3).
+enum class Method : std::uint8_t {
+  Henav = 0,  // AG-Planner + the network's predictions in the map
+  Ag,         // AG-Planner without predictions (the paper's ablation row)
+  Ego,        // EGO-Planner behaviour: rebound optimisation, no ground preference, flight everywhere
+  Esdf,       // TABV/AGRNav-like: kinodynamic search, non-accumulating aerial penalty, ESDF cost
+  Astar       // geometric A* with an aerial penalty, no optimisation (HDF-style)
+};
+
+HENAV_API std::string_view to_string(Method method) noexcept;
+// "henav", "ag", "ego", "esdf", "astar"; empty when unknown.
+HENAV_API std::optional<Method> parse_method(std::string_view name) noexcept;
+
+struct HENAV_API TrialSpec {
+  WorldKind world = WorldKind::Room;
+  std::uint64_t seed = 1;
+  Method method = Method::Henav;
+  Sensing sensing = Sensing::Camera;
+  double timeout_s = 60.0;          // simulated seconds
+  double goal_tolerance = 0.3;      // m
+  double camera_rate_hz = 30.0;
+  double control_rate_hz = 100.0;   // setpoint / replanner update rate
+  double tracking_noise_m = 0.0;    // stddev of seeded position noise added to each setpoint (0 = perfect)
+  std::string weights_path;         // network weights for Method::Henav (empty: none, runs without and says so)
+  bool record_path = true;          // keep TrialResult::path (for pictures)
+  Status validate() const;
+};
+
+// One executed sample of the robot's motion.
+struct TrialSample {
+  double t = 0.0;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  double yaw = 0.0;
+  plan::Mode mode = plan::Mode::Ground;
+};
+
+// Field names are the JSON keys of the trial record (issue 5 §2).
+struct TrialResult {
+  std::string world;    // "room", "corridor", "forest"
+  std::uint64_t seed = 0;
+  std::string method;   // "henav", "ag", "ego", "esdf", "astar"
+  std::string sensing;  // "camera", "truth"
+  bool success = false;
+  bool collided = false;
+  bool timed_out = false;
+  double move_time_s = 0.0;
+  double fly_time_s = 0.0;
+  double drive_time_s = 0.0;
+  double energy_j = 0.0;
+  int mode_switches = 0;
+  int replans = 0;
+  double plan_ms_median = 0.0;
+  double plan_ms_p95 = 0.0;
+  double esdf_ms_median = 0.0;  // esdf method only (0 otherwise)
+  double map_ms_median = 0.0;
+  double ssc_ms_median = 0.0;   // 0 when the network did not run
+  double path_length_m = 0.0;
+  std::string message;          // why it ended, notes (e.g. "no network weights: ran without predictions")
+  // Not part of the JSON record; for pictures.
+  std::vector<TrialSample> path;
+  std::optional<Eigen::Vector3d> collision_point;
+};
+
+// Runs one trial. Throws henav::Error(InvalidArgument) for a bad spec; every other outcome is in
+// the result.
+HENAV_API TrialResult run_trial(const TrialSpec& spec);
+
+}  // namespace henav::sim
