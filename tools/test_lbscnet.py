@@ -357,6 +357,35 @@ class RobotLocalTest(unittest.TestCase):
             self.assertLess(float(z["folded_max_abs_diff"]), 1e-4)
             wf = henav_weights.read_file(os.path.join(d, "weights.hnw"))
             self.assertEqual(wf.metadata["henav.arch"], "lbscnet")
+            ft, fm = henav_weights.read(os.path.join(d, "fixture.hnw"))
+            self.assertEqual(fm["fixture.reference"], "unfolded")
+            np.testing.assert_array_equal(ft["output.pred"], z["pred"])
+            np.testing.assert_array_equal(ft["stage.logits"], z["logits"][0])
+
+    def test_make_fixture_f16_tiny(self):
+        """The committed-fixture path: f16 weights, reference = the model rebuilt from them, and the
+        fixture.hnw layout the C++ test reads (stage.*, stage.*.coords, input.*, output.pred)."""
+        with tempfile.TemporaryDirectory() as d:
+            self.assertEqual(make_fixture.main(["--config", "robot_local_tiny", "--seed", "2", "--points", "600",
+                                                "--f16", "--no-npz", "--out", d]), 0)
+            self.assertFalse(os.path.exists(os.path.join(d, "fixture.npz")))
+            w, _ = henav_weights.read(os.path.join(d, "weights.hnw"))
+            self.assertTrue(all(a.dtype == np.float16 for a in w.values()))
+            ft, fm = henav_weights.read(os.path.join(d, "fixture.hnw"))
+            self.assertEqual(fm["fixture.f16_weights"], 1)
+            cfg = make_fixture.get_config("robot_local_tiny")
+            self.assertEqual(ft["input.occupancy"].shape, cfg.grid)
+            self.assertEqual(ft["output.pred"].dtype, np.uint8)
+            for k in make_fixture.SPARSE_STAGES:
+                self.assertEqual(ft[f"stage.{k}.coords"].shape, (ft[f"stage.{k}"].shape[0], 3))
+                self.assertEqual(ft[f"stage.{k}.coords"].dtype, np.int32)
+            model, _ = export.load_hnw(os.path.join(d, "weights.hnw"))
+            pts = torch.from_numpy(ft["input.points"])
+            occ = torch.from_numpy(ft["input.occupancy"]).to(torch.float32)[None]
+            with torch.no_grad():
+                out = model([pts], occ, return_intermediates=True)
+            np.testing.assert_array_equal(out["logits"][0].numpy(), ft["stage.logits"])
+            np.testing.assert_array_equal(out["pred_semantic_1_1"].argmax(1)[0].numpy(), ft["output.pred"])
 
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ void BM_SubmConv3d(benchmark::State& state) {
   p.in_channels = c;
   p.out_channels = c;
   p.has_bias = true;
-  p.activation = Activation::LeakyRelu;
+  p.activation = SubmActivation::LeakyRelu;
   const auto w = random_vec(static_cast<std::size_t>(c) * 27 * c, 1, 0.05f);
   const auto b = random_vec(static_cast<std::size_t>(c), 2, 0.1f);
   const auto in = random_vec(static_cast<std::size_t>(cs->size()) * c, 3, 1.0f);

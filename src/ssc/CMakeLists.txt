@@ -19,7 +19,7 @@ function(henav_ssc_isa_sources isa)
   endif()
 endfunction()
 
-foreach(area weights tensor sparse attention)
+foreach(area weights tensor sparse attention io graph)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
 endforeach()
 

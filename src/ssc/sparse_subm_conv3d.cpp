@@ -15,7 +15,7 @@ Status SubmConv3dParams::validate() const {
   if (kernel_size < 1 || kernel_size > 7 || kernel_size % 2 == 0)
     return Status::failure("SubmConv3dParams.kernel_size must be odd in [1, 7], got " + std::to_string(kernel_size));
   if (dilation < 1) return Status::failure("SubmConv3dParams.dilation must be >= 1, got " + std::to_string(dilation));
-  if (activation != Activation::None && activation != Activation::Relu && activation != Activation::LeakyRelu)
+  if (activation != SubmActivation::None && activation != SubmActivation::Relu && activation != SubmActivation::LeakyRelu)
     return Status::failure("SubmConv3dParams.activation is not a known value");
   if (!(negative_slope == negative_slope)) return Status::failure("SubmConv3dParams.negative_slope is NaN");
   return Status::ok();
@@ -57,7 +57,11 @@ void SubmConv3d::prepare(const Context& ctx, RulebookCache& cache, const std::sh
   rows_ = coords->size();
   threads_ = ctx.threads;
   reference_ = ctx.force_reference;
+#if defined(HENAV_SSC_X86_KERNELS)
+  avx512_ = !reference_ && ctx.isa() == Isa::Avx512 && params_.out_channels % 16 == 0;
+#endif
   chunk_ = std::max<std::int64_t>(1, std::min(detail::subm_conv3d_gemm_tile_rows(), rulebook_->max_noncentre_pairs()));
+  if (avx512_ || reference_) chunk_ = 0;  // no gather buffers
   gather_.assign(static_cast<std::size_t>(threads_ * chunk_ * params_.in_channels), 0.0f);
   product_.assign(static_cast<std::size_t>(threads_ * chunk_ * params_.out_channels), 0.0f);
   in_ = nullptr;
@@ -88,6 +92,10 @@ void SubmConv3d::run() noexcept {
   a.negative_slope = params_.negative_slope;
   if (reference_)
     detail::subm_conv3d_f32_ref(a);
+#if defined(HENAV_SSC_X86_KERNELS)
+  else if (avx512_)
+    detail::subm_conv3d_f32_avx512(a, threads_);
+#endif
   else
     detail::subm_conv3d_f32_gemm(a, threads_, gather_.data(), product_.data(), chunk_);
 }

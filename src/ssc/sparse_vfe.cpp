@@ -12,8 +12,6 @@ namespace {
 
 using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-constexpr int kIn[7] = {10, 6, 10, 6, 6, 64, 32};
-constexpr int kOut[7] = {16, 16, 16, 16, 32, 32, 32};
 
 // y[n][out] = x[n][in] (stride ldx) * W^T + b. Reference: plain loops; default: Eigen GEMM.
 void linear(const float* x, std::int64_t n, int ldx, int in, const std::vector<float>& w, const std::vector<float>& b,
@@ -66,6 +64,14 @@ void compute_point_features(const float* points, const Voxelization& vox, int sc
 }
 
 VoxelFeatureEncoder::VoxelFeatureEncoder(const VfeWeights& w, float centre_voxel_size) : centre_(centre_voxel_size) {
+  if (w.hidden < 1 || w.hidden > 1024 || w.out_channels < 1 || w.out_channels > 4096)
+    throw Error(ErrorCode::InvalidArgument, "VfeWeights.hidden must be in [1, 1024] and out_channels in [1, 4096]",
+                "VoxelFeatureEncoder");
+  const int H = w.hidden, S = w.out_channels;
+  const int kIn[7] = {10, 6, 10, 6, 6, 4 * H, S};
+  const int kOut[7] = {H, H, H, H, S, S, S};
+  std::copy(kIn, kIn + 7, in_);
+  std::copy(kOut, kOut + 7, out_);
   const LinearView views[7] = {w.linear[0], w.weight_linear[0], w.linear[1], w.weight_linear[1], w.mean_proj, w.proj, w.fusion};
   static const char* const kNames[7] = {"linear[0]", "weight_linear[0]", "linear[1]", "weight_linear[1]",
                                         "mean_proj", "proj", "fusion"};
@@ -81,9 +87,9 @@ VoxelFeatureEncoder::VoxelFeatureEncoder(const VfeWeights& w, float centre_voxel
 void VoxelFeatureEncoder::prepare(const Context& ctx, std::size_t max_points) {
   reference_ = ctx.force_reference;
   for (auto& f : feat_) f.resize(max_points * kPointFeatures);
-  vfe_.resize(max_points * 64);
-  tmp_a_.resize(max_points * 32);
-  tmp_b_.resize(max_points * 32);
+  vfe_.resize(max_points * static_cast<std::size_t>(in_[5]));
+  tmp_a_.resize(max_points * static_cast<std::size_t>(std::max(out_[4], out_[0])));
+  tmp_b_.resize(max_points * static_cast<std::size_t>(std::max(out_[4], out_[0])));
 }
 
 void VoxelFeatureEncoder::run(const float* points, const Voxelization& vox, const VoxelizeParams& params, float* out) {
@@ -96,46 +102,49 @@ void VoxelFeatureEncoder::run(const float* points, const Voxelization& vox, cons
     throw Error(ErrorCode::InvalidArgument, "the voxelization needs scales 0.5 and 1", "VoxelFeatureEncoder::run");
   const std::size_t n = vox.kept.size();
   const auto ni = static_cast<std::int64_t>(n);
+  const int H = out_[0], F = in_[5], S = out_[4];
+  const auto uH = static_cast<std::size_t>(H), uF = static_cast<std::size_t>(F), uS = static_cast<std::size_t>(S);
+  const std::size_t tw = std::max(uS, uH);
   for (auto& f : feat_)
     if (f.size() < n * kPointFeatures) f.resize(n * kPointFeatures);
-  if (vfe_.size() < n * 64) vfe_.resize(n * 64);
-  if (tmp_a_.size() < n * 32) tmp_a_.resize(n * 32);
-  if (tmp_b_.size() < n * 32) tmp_b_.resize(n * 32);
+  if (vfe_.size() < n * uF) vfe_.resize(n * uF);
+  if (tmp_a_.size() < n * tw) tmp_a_.resize(n * tw);
+  if (tmp_b_.size() < n * tw) tmp_b_.resize(n * tw);
   constexpr float kLowest = -std::numeric_limits<float>::infinity();
 
   for (int s = 0; s < 2; ++s) {
     const VoxelScale& vs = vox.scales[static_cast<std::size_t>(si[s])];
     compute_point_features(points, vox, si[s], params, centre_, feat_[s].data());
-    // h = Linear(10->16)(feat) * Linear(6->16)(mean)
-    linear(feat_[s].data(), ni, kPointFeatures, 10, w_[2 * s], b_[2 * s], 16, tmp_a_.data(), reference_);
-    linear(feat_[s].data() + 4, ni, kPointFeatures, 6, w_[2 * s + 1], b_[2 * s + 1], 16, tmp_b_.data(), reference_);
-    vmax_.assign(vs.voxels.size() * 16, kLowest);
+    // h = Linear(10->H)(feat) * Linear(6->H)(mean)
+    linear(feat_[s].data(), ni, kPointFeatures, 10, w_[2 * s], b_[2 * s], H, tmp_a_.data(), reference_);
+    linear(feat_[s].data() + 4, ni, kPointFeatures, 6, w_[2 * s + 1], b_[2 * s + 1], H, tmp_b_.data(), reference_);
+    vmax_.assign(vs.voxels.size() * uH, kLowest);
     for (std::size_t i = 0; i < n; ++i) {
-      float* h = vfe_.data() + i * 64 + static_cast<std::size_t>(s) * 32;
-      float* vm = vmax_.data() + static_cast<std::size_t>(vs.point_voxel[i]) * 16;
-      for (int c = 0; c < 16; ++c) {
-        h[c] = tmp_a_[i * 16 + static_cast<std::size_t>(c)] * tmp_b_[i * 16 + static_cast<std::size_t>(c)];
+      float* h = vfe_.data() + i * uF + static_cast<std::size_t>(s) * 2 * uH;
+      float* vm = vmax_.data() + static_cast<std::size_t>(vs.point_voxel[i]) * uH;
+      for (std::size_t c = 0; c < uH; ++c) {
+        h[c] = tmp_a_[i * uH + c] * tmp_b_[i * uH + c];
         vm[c] = std::max(vm[c], h[c]);
       }
     }
     for (std::size_t i = 0; i < n; ++i) {
-      float* h = vfe_.data() + i * 64 + static_cast<std::size_t>(s) * 32;
-      const float* vm = vmax_.data() + static_cast<std::size_t>(vs.point_voxel[i]) * 16;
-      std::copy(vm, vm + 16, h + 16);
+      float* h = vfe_.data() + i * uF + static_cast<std::size_t>(s) * 2 * uH;
+      const float* vm = vmax_.data() + static_cast<std::size_t>(vs.point_voxel[i]) * uH;
+      std::copy(vm, vm + uH, h + uH);
     }
   }
-  // g = ReLU(Lin(6->32)(mean_1)) * ReLU(Lin(64->32)(f)); g = Lin(32->32)(g)
-  linear(feat_[1].data() + 4, ni, kPointFeatures, 6, w_[4], b_[4], 32, tmp_a_.data(), reference_);
-  linear(vfe_.data(), ni, 64, 64, w_[5], b_[5], 32, tmp_b_.data(), reference_);
-  for (std::size_t i = 0; i < n * 32; ++i)
+  // g = ReLU(Lin(6->S)(mean_1)) * ReLU(Lin(4H->S)(f)); g = Lin(S->S)(g)
+  linear(feat_[1].data() + 4, ni, kPointFeatures, 6, w_[4], b_[4], S, tmp_a_.data(), reference_);
+  linear(vfe_.data(), ni, F, F, w_[5], b_[5], S, tmp_b_.data(), reference_);
+  for (std::size_t i = 0; i < n * uS; ++i)
     tmp_a_[i] = std::max(tmp_a_[i], 0.0f) * std::max(tmp_b_[i], 0.0f);
-  linear(tmp_a_.data(), ni, 32, 32, w_[6], b_[6], 32, tmp_b_.data(), reference_);
+  linear(tmp_a_.data(), ni, S, S, w_[6], b_[6], S, tmp_b_.data(), reference_);
   const VoxelScale& v1 = vox.scales[static_cast<std::size_t>(si[1])];
-  std::fill(out, out + v1.voxels.size() * 32, kLowest);
+  std::fill(out, out + v1.voxels.size() * uS, kLowest);
   for (std::size_t i = 0; i < n; ++i) {
-    float* o = out + static_cast<std::size_t>(v1.point_voxel[i]) * 32;
-    const float* g = tmp_b_.data() + i * 32;
-    for (int c = 0; c < 32; ++c) o[c] = std::max(o[c], g[c]);
+    float* o = out + static_cast<std::size_t>(v1.point_voxel[i]) * uS;
+    const float* g = tmp_b_.data() + i * uS;
+    for (std::size_t c = 0; c < uS; ++c) o[c] = std::max(o[c], g[c]);
   }
 }
 

@@ -103,9 +103,28 @@ ROBOT_LOCAL = LBSCNetConfig(
 
 CONFIGS = {c.name: c for c in (SEMANTICKITTI, ROBOT_LOCAL)}
 
+# Test configurations for the committed C++ parity fixtures (tests/data/lbscnet/): the same graph
+# with the narrowest widths the graph's ties allow (S = 4, z = 16: c3 * z / 8 = 8 S gives
+# com = (4, 8, 16)) so the files stay far below 2 MB. They keep their parent's conventions
+# (voxel size, class list, grid-centre quirk, frame). S = 4 also makes the U-Net concat slices
+# unaligned to the C++ engine's 16-channel blocks, which exercises its copy path; the full-width
+# configurations (live test) exercise the zero-copy path.
+SEMANTICKITTI_TINY = replace(
+    SEMANTICKITTI, name="semantickitti_tiny", grid=(16, 16, 16), lim_min=(0.0, -1.6, -2.0),
+    sem_base=4, com_channels=(4, 8, 16), vfe_hidden=8).validate()
+ROBOT_LOCAL_TINY = replace(
+    ROBOT_LOCAL, name="robot_local_tiny", grid=(32, 16, 16), lim_min=(0.0, -0.8, -0.2),
+    sem_base=4, com_channels=(4, 8, 16), vfe_hidden=16).validate()
+TEST_CONFIGS = {c.name: c for c in (SEMANTICKITTI_TINY, ROBOT_LOCAL_TINY)}
+
 
 def get_config(name):
+    """A named configuration; "<name>@XxYxZ" is <name> cropped to that grid (same widths)."""
+    base, _, grid = name.partition("@")
     try:
-        return CONFIGS[name]
+        cfg = {**CONFIGS, **TEST_CONFIGS}[base]
     except KeyError:
-        raise ValueError(f"unknown config {name!r}; choose one of {sorted(CONFIGS)}") from None
+        raise ValueError(f"unknown config {base!r}; choose one of {sorted(CONFIGS) + sorted(TEST_CONFIGS)}") from None
+    if grid:
+        cfg = cfg.cropped(tuple(int(v) for v in grid.split("x")))
+    return cfg

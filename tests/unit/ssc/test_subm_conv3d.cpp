@@ -82,9 +82,9 @@ std::vector<float> dense_oracle(const CoordSet& cs, const std::vector<float>& fe
   return out;
 }
 
-float act(float v, Activation a, float slope) {
-  if (a == Activation::Relu) return v > 0 ? v : 0;
-  if (a == Activation::LeakyRelu) return v > 0 ? v : v * slope;
+float act(float v, SubmActivation a, float slope) {
+  if (a == SubmActivation::Relu) return v > 0 ? v : 0;
+  if (a == SubmActivation::LeakyRelu) return v > 0 ? v : v * slope;
   return v;
 }
 
@@ -121,7 +121,7 @@ TEST(SubmConv3d, MatchesDenseReference) {
     p.kernel_size = trial % 6 == 5 ? 5 : 3;
     p.dilation = trial % 8 == 7 ? 2 : 1;
     p.has_bias = trial % 2 == 0;
-    p.activation = static_cast<Activation>(trial % 3);
+    p.activation = static_cast<SubmActivation>(trial % 3);
     const int kv = p.kernel_size * p.kernel_size * p.kernel_size;
     const float wscale = 1.0f / std::sqrt(static_cast<float>(p.in_channels * 9));
     const auto w = uniform(rng, static_cast<std::size_t>(p.out_channels) * kv * p.in_channels, -wscale, wscale);
@@ -181,7 +181,7 @@ TEST(SubmConv3d, OneThreadIsBitReproducibleAcrossRulebookVariants) {
   SubmConv3dParams p;
   p.in_channels = 32;
   p.out_channels = 32;
-  p.activation = Activation::LeakyRelu;
+  p.activation = SubmActivation::LeakyRelu;
   const auto w = uniform(rng, 32u * 27u * 32u, -0.05f, 0.05f);
   const auto in = uniform(rng, static_cast<std::size_t>(cs->size()) * 32, -1, 1);
   const auto a = run_conv(p, w, nullptr, cs, in, nullptr, 1, false);
@@ -221,4 +221,41 @@ TEST(SubmConv3d, ValidationNamesTheField) {
   conv.bind(nullptr, nullptr);
   conv.run();  // zero rows: nothing to do
   EXPECT_EQ(conv.macs(), 0);
+}
+
+// The AVX-512 kernel is chosen for C_out % 16 == 0 on AVX-512 CPUs and agrees with the oracle.
+TEST(SubmConv3d, Avx512KernelMatchesReference) {
+  if (detect_isa() != Isa::Avx512) GTEST_SKIP() << "no AVX-512";
+  const unsigned seed = test_seed();
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed + 7);
+  for (const auto& io : {std::pair<int, int>{16, 16}, {32, 64}, {17, 48}, {128, 128}, {64, 80}}) {
+    const GridExtent e{1, 20, 18, 9};
+    const auto cs = random_set(rng, e, 0.08);
+    SubmConv3dParams p;
+    p.in_channels = io.first;
+    p.out_channels = io.second;
+    p.has_bias = true;
+    p.activation = SubmActivation::LeakyRelu;
+    const auto w = uniform(rng, static_cast<std::size_t>(27 * io.first * io.second), -0.2f, 0.2f);
+    const auto b = uniform(rng, static_cast<std::size_t>(io.second), -0.1f, 0.1f);
+    const auto x = uniform(rng, static_cast<std::size_t>(cs->size() * io.first), -1.0f, 1.0f);
+    const auto res = uniform(rng, static_cast<std::size_t>(cs->size() * io.second), -1.0f, 1.0f);
+    std::vector<float> want(res.size()), got(res.size());
+    for (int variant = 0; variant < 3; ++variant) {
+      Context ctx;
+      ctx.force_reference = variant == 0;
+      ctx.threads = variant == 2 ? 2 : 1;
+      RulebookCache cache;
+      SubmConv3d conv(p, w.data(), b.data());
+      conv.prepare(ctx, cache, cs);
+      EXPECT_STREQ(conv.variant(), variant == 0 ? "subm_conv3d_f32_ref" : "subm_conv3d_f32_avx512");
+      conv.bind(x.data(), variant == 0 ? want.data() : got.data(), res.data());
+      conv.run();
+      if (variant == 0) continue;
+      double err = 0;
+      for (std::size_t i = 0; i < got.size(); ++i) err = std::max(err, static_cast<double>(std::fabs(got[i] - want[i])));
+      EXPECT_LE(err, 1e-4) << io.first << " -> " << io.second << " threads " << ctx.threads;
+    }
+  }
 }

@@ -27,6 +27,14 @@ void subm_conv3d_f32_ref(const SubmConvArgs& a) noexcept;
 std::int64_t subm_conv3d_gemm_tile_rows() noexcept;
 void subm_conv3d_f32_gemm(const SubmConvArgs& a, int threads, float* gather, float* product,
                           std::int64_t chunk) noexcept;
+// AVX-512 (cout % 16 == 0 only): same schedule, implicit gather, 4 pairs x 64 channels in
+// registers. Only call it when the CPU has AVX-512 (Context::isa()).
+void subm_conv3d_f32_avx512(const SubmConvArgs& a, int threads) noexcept;
+// y[r][0..out) = act(x[r][0..in) . wt[.][o] + b[o]) for `rows` rows (strides ldx, ldy); wt is
+// [in][out] (transposed PyTorch weight); act 0 = none, 1 = ReLU, 2 = sigmoid (vector exp, ~1 ulp).
+// AVX-512 CPUs only.
+void linear_rows_f32_avx512(const float* x, std::int64_t ldx, int in, const float* wt, const float* b, int out,
+                            float* y, std::int64_t ldy, std::int64_t rows, int act) noexcept;
 
 }  // namespace henav::ssc::detail
 

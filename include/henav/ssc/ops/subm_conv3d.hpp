@@ -23,7 +23,8 @@
 
 namespace henav::ssc {
 
-enum class Activation : std::uint8_t { None = 0, Relu = 1, LeakyRelu = 2 };
+// Named apart from ops/activation.hpp's Activation struct so both headers can meet in one TU.
+enum class SubmActivation : std::uint8_t { None = 0, Relu = 1, LeakyRelu = 2 };
 
 struct HENAV_API SubmConv3dParams {
   int in_channels = 0;
@@ -31,7 +32,7 @@ struct HENAV_API SubmConv3dParams {
   int kernel_size = 3;  // odd, 1..7
   int dilation = 1;
   bool has_bias = false;  // LBSCNet's SubM convs have none; folded BN supplies one
-  Activation activation = Activation::None;
+  SubmActivation activation = SubmActivation::None;
   float negative_slope = 0.1f;      // LeakyRelu only (LBSCNet SFE uses 0.1)
   bool spconv_kernel1_quirk = true;  // see the header comment
   Status validate() const;           // names the bad field
@@ -58,6 +59,11 @@ class HENAV_API SubmConv3d {
   const std::vector<float>& packed_weight() const noexcept { return packed_; }
   // Multiply-accumulates of one run (pairs * C_in * C_out).
   std::int64_t macs() const noexcept;
+  // The kernel prepare() chose: subm_conv3d_f32_ref, subm_conv3d_f32_avx512 (C_out % 16 == 0 on
+  // AVX-512 CPUs) or subm_conv3d_f32_gemm (Eigen).
+  const char* variant() const noexcept {
+    return reference_ ? "subm_conv3d_f32_ref" : avx512_ ? "subm_conv3d_f32_avx512" : "subm_conv3d_f32_gemm";
+  }
 
  private:
   SubmConv3dParams params_;
@@ -67,6 +73,7 @@ class HENAV_API SubmConv3d {
   std::int64_t rows_ = 0;
   int threads_ = 1;
   bool reference_ = false;
+  bool avx512_ = false;
   std::vector<float> gather_, product_;  // per thread, sized to the largest chunk
   std::int64_t chunk_ = 0;
   const float* in_ = nullptr;

@@ -23,11 +23,13 @@ struct LinearView {
 };
 
 struct VfeWeights {
-  LinearView linear[2];         // multi_scale_top_layers.{5,1}.linear        [16, 10]
-  LinearView weight_linear[2];  // multi_scale_top_layers.{5,1}.weight_linear [16, 6]
-  LinearView mean_proj;         // aggtopmeanproj [32, 6]
-  LinearView proj;              // aggtopproj     [32, 64]
-  LinearView fusion;            // aggfusion      [32, 32]
+  LinearView linear[2];         // multi_scale_top_layers.{5,1}.linear        [H, 10]
+  LinearView weight_linear[2];  // multi_scale_top_layers.{5,1}.weight_linear [H, 6]
+  LinearView mean_proj;         // aggtopmeanproj [S, 6]
+  LinearView proj;              // aggtopproj     [S, 4H]
+  LinearView fusion;            // aggfusion      [S, S]
+  int hidden = 16;              // H (VFELayerMinus width; its output is 2H)
+  int out_channels = 32;        // S (SemanticKITTI: 32; robot-local: 16)
 };
 
 inline constexpr int kPointFeatures = 10;
@@ -47,12 +49,13 @@ class HENAV_API VoxelFeatureEncoder {
   void prepare(const Context& ctx, std::size_t max_points);
 
   // Needs scales 0.5 and 1 in `vox` (throws henav::Error(InvalidArgument) otherwise). Writes
-  // [M1, 32] into `out` (M1 = vox.scales[scale 1].voxels.size()).
+  // [M1, out_channels] into `out` (M1 = vox.scales[scale 1].voxels.size()).
   void run(const float* points, const Voxelization& vox, const VoxelizeParams& params, float* out);
 
  private:
   std::vector<float> w_[7];  // lin0.5, wlin0.5, lin1, wlin1, mean_proj, proj, fusion (weights)
   std::vector<float> b_[7];
+  int in_[7] = {}, out_[7] = {};
   float centre_ = 0.2f;
   bool reference_ = false;
   std::vector<float> feat_[2], vfe_, tmp_a_, tmp_b_, vmax_;
