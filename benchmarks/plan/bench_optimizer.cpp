@@ -15,6 +15,7 @@
 #include <memory>
 #include <vector>
 
+#include "../../tests/unit/plan/plan_scene.hpp"
 #include "henav/map/local_map.hpp"
 #include "henav/plan/optimizer.hpp"
 #include "henav/sim/world_gen.hpp"
@@ -65,18 +66,7 @@ const std::vector<Scene>& scenes() {
       dir.z() = 0.0;
       dir.normalize();
       Eigen::Vector3d b = a + 7.0 * dir;
-      henav::map::LocalMapOptions o;
-      auto m = std::make_unique<henav::map::LocalMap>(o, 0.5 * (a + b));
-      const henav::Aabb box = m->bounds();
-      const henav::sim::VoxelGrid g = w.voxelize(m->resolution(), box);
-      for (int kz = 0; kz < g.nz; ++kz)
-        for (int ky = 0; ky < g.ny; ++ky)
-          for (int kx = 0; kx < g.nx; ++kx)
-            // Solid below z = 0 is left to the map's floor rule: marking it would inflate the floor
-            // into the ground robot's layer (body centre at z = 0.1).
-            m->set_cell(g.centre(kx, ky, kz), g.occupied(kx, ky, kz) && g.centre(kx, ky, kz).z() > 0.0
-                                                  ? henav::map::CellState::Occupied
-                                                  : henav::map::CellState::Free);
+      auto m = henav::plan::test::local_map_from_world(w, 0.5 * (a + b));  // the shared rule (plan_scene.hpp)
       if (m->is_occupied_inflated(a) || m->is_occupied_inflated(b)) continue;
       Scene s;
       s.q0 = line(a, b, ts, params.control_point_distance);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "henav/core/error.hpp"
+#include "henav/plan/detail/body_clearance.hpp"
 
 namespace henav::plan {
 namespace {
@@ -86,10 +87,40 @@ Fit fit_path(const SearchResult& r, double ts_max, int min_samples, double groun
 // hug the (collision-free) path more closely in tight places.
 constexpr int kMaxFitDivisions = 6;
 
-bool path_collision_free(const SearchResult& r, const map::OccupancyQuery& m, const RobotBody& body, double dt, int k) {
+bool path_collision_free(const SearchResult& r, detail::BodyClearance& c, double dt) {
   for (const PathSample& s : r.sample(dt))
-    if (body_collides(m, body, s.p, s.yaw, k)) return false;
+    if (!c.free(s.p)) return false;
   return true;
+}
+
+// Whole-trajectory body check in the configuration space of the body grown by a margin m (any
+// yaw: never less conservative than a yaw-aware check of the grown body), with samples at most
+// 2 m apart along the curve (per knot span, from the convex hull bound on the speed), so the
+// true body is clear everywhere between samples. Returns the first colliding time from the
+// start, or < 0.
+double first_body_collision(const UniformBspline& sp, detail::BodyClearance& c, double spacing, Eigen::Vector3d* where) {
+  const Eigen::MatrixXd& q = sp.control_points();
+  const double ts = sp.knot_interval();
+  const Eigen::Index spans = q.cols() - 3;
+  for (Eigen::Index k = 0; k < spans; ++k) {
+    double vmax = 0.0;
+    for (int i = 0; i < 3; ++i) vmax = std::max(vmax, (q.col(k + i + 1) - q.col(k + i)).norm() / ts);
+    const int n = std::max(1, static_cast<int>(std::ceil(vmax * ts / spacing)));
+    for (int j = 0; j < n; ++j) {
+      const double t = (static_cast<double>(k) + static_cast<double>(j) / n) * ts;
+      const Eigen::Vector3d p = sp.evaluate(t);
+      if (!c.free(p)) {
+        *where = p;
+        return t;
+      }
+    }
+  }
+  const Eigen::Vector3d p = sp.evaluate(sp.duration());
+  if (!c.free(p)) {
+    *where = p;
+    return sp.duration();
+  }
+  return -1.0;
 }
 
 }  // namespace
@@ -116,6 +147,9 @@ struct AgPlanner::Impl {
   AgPlannerParams params;
   HybridAStar front;
   BsplineOptimizer opt;
+  detail::BodyClearance check;   // final checks (outside the window = blocked? no: as the map)
+  detail::BodyClearance cspace;  // the back end's configuration space
+  detail::BodySpaceMap cspace_map{&cspace};
 };
 
 namespace {
@@ -148,12 +182,24 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
   const GroundJudge judge{ground_z, P.ground_judge.threshold, P.ground_judge.hysteresis};
   const map::OccupancyQuery& m = *problem.map;
   const double res = m.resolution() > 0.0 ? m.resolution() : 0.1;
-  const double check_dt = P.collision_check_dt > 0.0 ? P.collision_check_dt : 0.25 * res / problem.limits.max_vel;
-  // The body grown by the front end's margin: absorbs the sampling and the map's cell rounding.
-  RobotBody check_body = problem.body;
-  check_body.box_size.array() += 2.0 * P.front_end.body_margin;
-  check_body.cylinder_radius += P.front_end.body_margin;
-  check_body.cylinder_height += 2.0 * P.front_end.body_margin;
+  // The body grown by the front end's margin (absorbs the sampling and the map's cell rounding),
+  // at any yaw: the front end's configuration space, so a path it found passes this check.
+  // Final checks: the body grown by half the front end's margin, samples at most that margin
+  // apart, so the true body is clear between samples, and a path the front end checked (body +
+  // its margin, samples <= margin apart) passes this check too.
+  const double check_margin = 0.5 * P.front_end.body_margin;
+  double check_spacing = check_margin > 0.0 ? 2.0 * check_margin : 0.25 * res;
+  if (P.collision_check_dt > 0.0)  // a caller's explicit step, as a distance at max_vel
+    check_spacing = std::min(check_spacing, P.collision_check_dt * problem.limits.max_vel);
+  detail::BodyClearanceConfig cc;
+  cc.reach = detail::body_reach(problem.body, check_margin);
+  cc.ground_z = ground_z - 1e-6;
+  cc.floor_height = P.front_end.floor_height;
+  cc.inflation_cells = P.front_end.map_inflation_cells;
+  cc.unknown_is_occupied = false;
+  cc.outside_is_blocked = false;
+  cc.predictions = P.front_end.predictions;
+  impl_->check.reset(m, cc);
   const std::optional<double> yaw0 = problem.start.yaw;
 
   try {
@@ -188,10 +234,11 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
         *why = s.str();
         return false;
       }
-      const CollisionReport c = tr.check_collision(m, check_body, check_dt, -1e300, P.front_end.map_inflation_cells);
-      if (!c.collision_free) {
+      Eigen::Vector3d where;
+      const double tc = first_body_collision(tr.spline(), impl_->check, check_spacing, &where);
+      if (tc >= 0.0) {
         std::ostringstream s;
-        s << "collides at t = " << (c.first_collision_t - start_time) << " s, p = " << c.first_collision_p.transpose();
+        s << "collides at t = " << tc << " s, p = " << where.transpose();
         *why = s.str();
         return false;
       }
@@ -204,6 +251,20 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
     if (P.optimize) {
       OptimizeProblem op;
       op.map = &m;
+      if (P.body_aware_optimizer) {  // the back end sees the body's configuration space
+        detail::BodyClearance& fe = impl_->front.clearance();
+        if (P.optimizer_body_margin < 0.0 && fe.map() == &m) {
+          impl_->cspace_map.bind(&fe);  // the front end's C-space: reuse its cached answers
+        } else {
+          detail::BodyClearanceConfig oc = cc;
+          oc.reach = detail::body_reach(problem.body, P.optimizer_body_margin < 0.0 ? P.front_end.body_margin
+                                                                                     : P.optimizer_body_margin);
+          oc.unknown_is_occupied = P.front_end.unknown_is_occupied;
+          impl_->cspace.reset(m, oc);
+          impl_->cspace_map.bind(&impl_->cspace);
+        }
+        op.map = &impl_->cspace_map;
+      }
       op.knot_interval = fit.ts;
       op.limits = problem.limits;
       op.modes = fit.modes;
@@ -231,7 +292,7 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
 
     // 6. Fallback: the fit of the front-end path when that path is collision-free.
     if (P.fallback_to_front_end || !P.optimize) {
-      if (path_collision_free(path, m, check_body, check_dt, P.front_end.map_inflation_cells)) {
+      if (path_collision_free(path, impl_->check, check_spacing / (std::sqrt(3.0) * problem.limits.max_vel))) {
         std::string why;
         for (int div = 1; div <= kMaxFitDivisions; ++div) {
           const Fit f = div == 1 ? fit : fit_path(path, ts / div, P.min_samples, ground_z);
@@ -247,6 +308,16 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
             Eigen::MatrixXd q = re.control_points();
             hold_floor(q, f.modes, ground_z);
             sp = UniformBspline(q, re.knot_interval());
+          }
+          // Still over the limits (EGO's re-allocation keeps the first and last knots, where the
+          // path's bang-bang start/stop lives): slow the whole fit down uniformly. Same control
+          // points, so the same collision-free curve; v scales by 1/k and a by 1/k^2, the start
+          // velocity too, so only from (near) rest, where that changes nothing.
+          if (problem.start.v.norm() <= P.front_end.stopped_speed) {
+            const FeasibilityReport fr =
+                sp.check_feasibility(problem.limits.max_vel, problem.limits.max_acc, P.optimizer.feasibility_tolerance);
+            if (!fr.feasible && std::isfinite(fr.ratio) && fr.ratio < 4.0)
+              sp = UniformBspline(sp.control_points(), sp.knot_interval() * fr.ratio * 1.01);
           }
           Trajectory tr = make_traj(sp.control_points(), sp.knot_interval(), f.modes);
           if (usable(tr, &why)) {

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "henav/core/error.hpp"
+#include "henav/plan/detail/body_clearance.hpp"
 #include "henav/plan/detail/hybrid_astar_math.hpp"
 
 namespace henav::plan {
@@ -95,6 +96,7 @@ Status HybridAStarParams::validate() const {
   if (!finite_pos(max_tau)) return fail("max_tau", "must be finite and > 0");
   if (duration_samples < 1) return fail("duration_samples", "must be >= 1");
   if (accel_samples < 1) return fail("accel_samples", "must be >= 1");
+  if (takeoff_accel_samples < 0) return fail("takeoff_accel_samples", "must be >= 0");
   if (!finite_pos(init_max_tau)) return fail("init_max_tau", "must be finite and > 0");
   if (init_duration_samples < 1) return fail("init_duration_samples", "must be >= 1");
   if (!finite_pos(resolution)) return fail("resolution", "must be finite and > 0");
@@ -173,6 +175,29 @@ PathSample PathSegment::evaluate(double tl) const {
   return s;
 }
 
+Eigen::Vector3d PathSegment::position(double tl) const {
+  tl = std::clamp(tl, 0.0, duration);
+  if (kind == SegmentKind::Polynomial) return p0 + tl * (v0 + tl * (c2 + tl * c3));
+  double te = tl;
+  if (accel_lon < 0.0) te = std::min(te, speed0 / -accel_lon);
+  const double w = yaw_rate, a = accel_lon;
+  double ix, iy;  // the rotated integral of the speed, as in evaluate()
+  if (std::abs(w * te) < 1e-6) {
+    const double along = speed0 * te + 0.5 * a * te * te;
+    const double across = w * (0.5 * speed0 * te * te + a * te * te * te / 3.0);
+    ix = along;
+    iy = across;
+  } else {
+    const double c = std::cos(w * te), s = std::sin(w * te);
+    const double sp = speed0 + a * te;
+    // ((sp e - speed0) / (i w)) + a (e - 1) / w^2, e = c + i s
+    ix = (sp * s) / w + a * (c - 1.0) / (w * w);
+    iy = -(sp * c - speed0) / w + a * s / (w * w);
+  }
+  const double c0 = std::cos(yaw0), s0 = std::sin(yaw0);
+  return Eigen::Vector3d(p0.x() + c0 * ix - s0 * iy, p0.y() + s0 * ix + c0 * iy, p0.z());
+}
+
 std::vector<PathSample> SearchResult::sample(double dt) const {
   if (!(dt > 0.0) || segments.empty()) return path;
   std::vector<PathSample> out;
@@ -193,7 +218,7 @@ std::vector<PathSample> SearchResult::sample(double dt) const {
 // Implementation
 
 struct HybridAStar::Impl {
-  enum class NodeState : std::uint8_t { Open = 1, Closed = 2 };
+  enum class NodeState : std::uint8_t { Open = 1, Closed = 2, Dead = 3 };  // Dead: its primitive collides
 
   struct Key {
     std::int32_t x = 0, y = 0, z = 0, t = 0, mode = 0;
@@ -215,6 +240,7 @@ struct HybridAStar::Impl {
     int parent = -1;
     Mode mode = Mode::Ground;
     NodeState state = NodeState::Open;
+    bool verified = true;  // false: the primitive from the parent is not collision-checked yet (lazy)
     Key key;
     Prim prim;
   };
@@ -224,19 +250,13 @@ struct HybridAStar::Impl {
     std::int32_t node = -1;
     std::uint32_t gen = 0;
   };
-  struct CacheSlot {
-    std::int32_t x = 0, y = 0, z = 0;
-    std::int32_t ex = 0, ey = 0, ez = 0;
-    std::uint32_t gen = 0;
-    bool free = false;
-  };
 
   explicit Impl(const HybridAStarParams& p) : params(p) {
     nodes.resize(params.pool_size);
     table.resize(next_pow2(2 * params.pool_size + 16));
-    cache.resize(std::clamp(next_pow2(4 * params.pool_size), std::size_t{1} << 12, std::size_t{1} << 21));
     heap.reserve(std::min<std::size_t>(4 * params.pool_size, std::size_t{1} << 22));
     accel_set = linspace_sym(1.0, params.accel_samples);
+    takeoff_set = linspace_sym(1.0, params.takeoff_accel_samples > 0 ? params.takeoff_accel_samples : params.accel_samples);
     ground_accel_set = linspace_sym(1.0, params.ground_accel_samples);
     yaw_rate_set = linspace_sym(params.max_yaw_rate, params.yaw_rate_samples);
   }
@@ -245,11 +265,10 @@ struct HybridAStar::Impl {
   std::vector<Node> nodes;
   std::size_t used = 0;
   std::vector<HashSlot> table;
-  std::vector<CacheSlot> cache;
-  std::size_t cache_used = 0;
+  detail::BodyClearance clearance;
   std::uint32_t gen = 0;
   std::vector<std::pair<double, std::int32_t>> heap;
-  std::vector<double> accel_set, ground_accel_set, yaw_rate_set;  // accel sets are unit-scaled
+  std::vector<double> accel_set, takeoff_set, ground_accel_set, yaw_rate_set;  // accel sets are unit-scaled
 
   // Per-search context.
   const map::OccupancyQuery* map = nullptr;
@@ -263,18 +282,15 @@ struct HybridAStar::Impl {
   bool goal_beyond_horizon = false;
   double rho_h = 10.0;
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
-  int floor_cell = 0;
   double sample_spacing = 0.02;
-  Eigen::Vector3i cell_lo = Eigen::Vector3i::Zero(), cell_hi = Eigen::Vector3i::Zero();
   SearchStats* stats = nullptr;
   bool pool_full = false;
 
   // ---- body clearance ----
   //
-  // The body (any yaw) fits at p when every map cell meeting the box p +- (footprint radius +
-  // margin, footprint radius + margin, half height + margin) is free. That cell range is exact
-  // for p; it is covered by inflated queries spaced 2 * map_inflation_cells + 1 cells apart, and
-  // cached by the range itself (lower corner + extent), so nearby samples share one answer.
+  // The body (any yaw) fits at p when every map cell meeting the box p +- (footprint radius of
+  // the body grown by body_margin, same, half height + margin) is free: detail::BodyClearance,
+  // exact and cached per cell range in a dense array (one lookup per sample once warm).
 
   Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const {
     return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / map_res + kCellBias)),
@@ -282,82 +298,7 @@ struct HybridAStar::Impl {
                            static_cast<int>(std::floor(p.z() / map_res + kCellBias)));
   }
 
-  bool query_blocked(int x, int y, int z) const {
-    const Eigen::Vector3d q((x + 0.5) * map_res, (y + 0.5) * map_res, (z + 0.5) * map_res);
-    return map->is_occupied_inflated(q, params.predictions);
-  }
-
-  // Query positions covering cells [lo, hi] with inflated queries of half-width c.
-  static int cover(int lo, int hi, int c, int* out) {
-    if (hi - lo <= 2 * c) {
-      out[0] = lo + (hi - lo) / 2;
-      return 1;
-    }
-    int n = 0;
-    for (int q = lo + c; q + c < hi && n < 63; q += 2 * c + 1) out[n++] = q;
-    out[n++] = hi - c;
-    return n;
-  }
-
-  bool compute_range_free(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) {
-    ++stats->body_checks;
-    const int c = params.map_inflation_cells;
-    int qx[64], qy[64], qz[64];
-    const int nx = cover(lo.x(), hi.x(), c, qx), ny = cover(lo.y(), hi.y(), c, qy), nz = cover(lo.z(), hi.z(), c, qz);
-    for (int k = 0; k < nz; ++k)
-      for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i)
-          if (query_blocked(qx[i], qy[j], qz[k])) return false;
-    if (params.unknown_is_occupied) {
-      // Unknown is not inflated by the map, so every covered cell is asked.
-      for (int z = lo.z(); z <= hi.z(); ++z)
-        for (int y = lo.y(); y <= hi.y(); ++y)
-          for (int x = lo.x(); x <= hi.x(); ++x) {
-            const Eigen::Vector3d q((x + 0.5) * map_res, (y + 0.5) * map_res, (z + 0.5) * map_res);
-            if (map->state(q, params.predictions) == map::CellState::Unknown) return false;
-          }
-    }
-    return true;
-  }
-
-  bool range_free(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) {
-    const Eigen::Vector3i ext = hi - lo;
-    const std::uint64_t h = mix((static_cast<std::uint64_t>(static_cast<std::uint32_t>(lo.x())) << 42) ^
-                                (static_cast<std::uint64_t>(static_cast<std::uint32_t>(lo.y())) << 21) ^
-                                static_cast<std::uint64_t>(static_cast<std::uint32_t>(lo.z())) ^
-                                (static_cast<std::uint64_t>((ext.x() & 0xff) | (ext.y() & 0xff) << 8 |
-                                                            (ext.z() & 0xff) << 16) << 36));
-    const std::size_t mask = cache.size() - 1;
-    for (std::size_t i = h & mask, probe = 0; probe < 32; i = (i + 1) & mask, ++probe) {
-      CacheSlot& s = cache[i];
-      if (s.gen != gen) {
-        const bool f = compute_range_free(lo, hi);
-        if (cache_used * 2 < cache.size()) {  // keep the table at most half full
-          s = {lo.x(), lo.y(), lo.z(), ext.x(), ext.y(), ext.z(), gen, f};
-          ++cache_used;
-        }
-        return f;
-      }
-      if (s.x == lo.x() && s.y == lo.y() && s.z == lo.z() && s.ex == ext.x() && s.ey == ext.y() && s.ez == ext.z())
-        return s.free;
-    }
-    return compute_range_free(lo, hi);
-  }
-
-  bool point_free(const Eigen::Vector3d& p) {
-    if (!p.allFinite() || p.z() < ground_z - 1e-6) return false;  // body below the floor
-    const Eigen::Vector3i c = cell_of(p);
-    if ((c.array() < cell_lo.array()).any() || (c.array() > cell_hi.array()).any()) return false;
-    Eigen::Vector3i lo, hi;
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = static_cast<int>(std::floor((p[a] - body_reach[a]) / map_res - 1e-9));
-      hi[a] = static_cast<int>(std::floor((p[a] + body_reach[a]) / map_res + 1e-9));
-    }
-    // The floor is handled by the z >= ground height rule above.
-    lo.z() = std::max(lo.z(), floor_cell);
-    hi.z() = std::max(hi.z(), lo.z());
-    return range_free(lo, hi);
-  }
+  bool point_free(const Eigen::Vector3d& p) { return clearance.free(p); }
 
   // Collision check of a segment from its start (already known free) to its end, sampled at
   // most sample_spacing apart (the body margin absorbs the motion between samples).
@@ -366,9 +307,9 @@ struct HybridAStar::Impl {
     const double len = length_bound(s);
     const int n = std::max(params.check_num, static_cast<int>(std::ceil(len / sample_spacing)));
     // The end first: most rejected primitives end inside an obstacle.
-    if (!point_free(s.end().p)) return false;
+    if (!point_free(s.position(s.duration))) return false;
     for (int k = 1; k < n; ++k)
-      if (!point_free(s.evaluate(s.duration * k / n).p)) return false;
+      if (!point_free(s.position(s.duration * k / n))) return false;
     return true;
   }
 
@@ -519,7 +460,7 @@ struct HybridAStar::Impl {
     const double t_child = cur.t + duration;
     const Key key = key_of(end.p, child_mode, t_child);
     if (key == cur.key) return true;  // same voxel as the parent (FP)
-    const int existing = find(key);
+    int existing = find(key);
     if (existing >= 0 && nodes[static_cast<std::size_t>(existing)].state == NodeState::Closed) return true;
 
     double effort = 0.0;
@@ -527,11 +468,27 @@ struct HybridAStar::Impl {
       effort += prim.seg[i].kind == SegmentKind::Unicycle ? unicycle_effort(prim.seg[i]) : poly_effort(prim.seg[i]);
     const detail::EdgeCost ec = detail::edge_cost(params, cur.g, cur.pen, cur.mode, child_mode,
                                                   end.p.z() - ground_z, effort, duration);
-    if (existing >= 0 && ec.g >= nodes[static_cast<std::size_t>(existing)].g - 1e-12) return true;
-
-    for (int i = 0; i < prim.count; ++i)
-      if (!segment_free(prim.seg[i])) return true;
-    if (child_mode == Mode::Ground && !point_free(end.p)) return true;
+    // Lazy collision checking: a child that lands in an empty voxel is queued unchecked and
+    // checked when popped (most children are never popped). When it competes with a node
+    // already in the voxel both are checked first, so the search keeps exactly the nodes an
+    // eager check would keep.
+    bool verified = false;
+    if (existing >= 0 && nodes[static_cast<std::size_t>(existing)].state == NodeState::Open) {
+      if (!verify(existing)) {
+        existing_dead(existing);
+      } else {
+        if (ec.g >= nodes[static_cast<std::size_t>(existing)].g - 1e-12) return true;
+      }
+    }
+    if (existing >= 0 && nodes[static_cast<std::size_t>(existing)].state == NodeState::Open) {
+      if (!prim_free(prim, child_mode, end.p)) return true;
+      verified = true;
+    } else if (!params.lazy_collision_check) {
+      if (!prim_free(prim, child_mode, end.p)) return true;
+      verified = true;
+    } else if (!point_free(end.p)) {
+      return true;  // one lookup rejects most colliding primitives
+    }
 
     int idx = existing;
     if (idx < 0) {
@@ -549,9 +506,38 @@ struct HybridAStar::Impl {
     n.parent = cur_idx;
     n.mode = child_mode;
     n.state = NodeState::Open;
+    n.verified = verified;
     n.prim = prim;
     push(idx);
     return true;
+  }
+
+  bool prim_free(const Prim& prim, Mode child_mode, const Eigen::Vector3d& end_p) {
+    for (int i = 0; i < prim.count; ++i)
+      if (!segment_free(prim.seg[i])) return false;
+    return child_mode != Mode::Ground || point_free(end_p);
+  }
+
+  // Collision-checks an unverified node's primitive (once); false when it collides.
+  bool verify(int idx) {
+    Node& n = nodes[static_cast<std::size_t>(idx)];
+    if (n.verified) return true;
+    if (n.parent < 0 || n.prim.count == 0) {
+      n.verified = true;
+      return true;
+    }
+    ++stats->lazy_checks;
+    if (!prim_free(n.prim, n.mode, n.p)) return false;
+    n.verified = true;
+    return true;
+  }
+
+  // A node whose primitive collides: its voxel is free again for other parents.
+  void existing_dead(int idx) {
+    Node& n = nodes[static_cast<std::size_t>(idx)];
+    n.state = NodeState::Dead;
+    n.verified = true;
+    ++stats->lazy_rejected;
   }
 
   bool expand_ground(int cur_idx) {
@@ -615,8 +601,8 @@ struct HybridAStar::Impl {
         const double tau = tau0 * d / nd;
         for (double uz : accel_set) {
           if (uz <= 0.0) continue;
-          for (double uy : accel_set)
-            for (double ux : accel_set) {
+          for (double uy : takeoff_set)
+            for (double ux : takeoff_set) {
               prim.count = 1;
               prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * amax * Eigen::Vector3d(ux, uy, uz),
                                       Eigen::Vector3d::Zero(), tau);
@@ -751,6 +737,7 @@ struct HybridAStar::Impl {
 
   SearchResult finish(SearchResult r, std::chrono::steady_clock::time_point t0) {
     r.stats.nodes_allocated = used;
+    r.stats.body_checks = clearance.evaluations();
     r.stats.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return r;
   }
@@ -779,26 +766,31 @@ struct HybridAStar::Impl {
     ++gen;
     if (gen == 0) {  // wrapped: stale stamps could alias
       for (auto& s : table) s.gen = 0;
-      for (auto& s : cache) s.gen = 0;
       gen = 1;
     }
     used = 0;
-    cache_used = 0;
     pool_full = false;
     heap.clear();
 
     // Body clearance (see point_free).
     {
-      const double r = pb.body.footprint_radius() + params.body_margin;
-      body_reach = Eigen::Vector3d(r, r, pb.body.half_height() + params.body_margin);
-      floor_cell = static_cast<int>(std::floor(params.floor_height / map_res + kCellBias));
+      body_reach = detail::body_reach(pb.body, params.body_margin);
       sample_spacing = std::clamp(params.body_margin, 0.01, 0.5 * map_res);
     }
     const Aabb b = map->bounds();
     if (!b.min.allFinite() || !b.max.allFinite())
       return done(PlanStatus::InvalidInput, "map bounds are not finite");
-    cell_lo = cell_of(b.min);
-    cell_hi = cell_of(b.max);
+    {
+      detail::BodyClearanceConfig cc;
+      cc.reach = body_reach;
+      cc.ground_z = ground_z;
+      cc.floor_height = params.floor_height;
+      cc.inflation_cells = params.map_inflation_cells;
+      cc.unknown_is_occupied = params.unknown_is_occupied;
+      cc.outside_is_blocked = true;
+      cc.predictions = params.predictions;
+      clearance.reset(*map, cc);
+    }
 
     // Start.
     State st = pb.start;
@@ -856,6 +848,7 @@ struct HybridAStar::Impl {
       n.parent = -1;
       n.mode = st.mode;
       n.state = NodeState::Open;
+      n.verified = true;
       n.prim.count = 0;
       const detail::EdgeCost ec = detail::edge_cost(params, 0.0, 0.0, st.mode, st.mode, st.p.z() - ground_z, 0.0, 0.0);
       n.g = ec.g;
@@ -877,6 +870,10 @@ struct HybridAStar::Impl {
       heap.pop_back();
       Node& cur = nodes[static_cast<std::size_t>(idx)];
       if (cur.state != NodeState::Open || f != cur.f) continue;  // stale heap entry
+      if (!verify(idx)) {
+        existing_dead(idx);
+        continue;
+      }
       cur.state = NodeState::Closed;
       ++stats->expansions;
 
@@ -923,6 +920,8 @@ HybridAStar::HybridAStar(HybridAStar&&) noexcept = default;
 HybridAStar& HybridAStar::operator=(HybridAStar&&) noexcept = default;
 
 const HybridAStarParams& HybridAStar::params() const { return impl_->params; }
+
+detail::BodyClearance& HybridAStar::clearance() { return impl_->clearance; }
 
 SearchResult HybridAStar::search(const PlanningProblem& problem, const Termination& termination) {
   return impl_->search(problem, termination);

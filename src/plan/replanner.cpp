@@ -1,4 +1,5 @@
 #include "henav/plan/replanner.hpp"
+#include "henav/plan/detail/body_clearance.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -82,11 +83,11 @@ struct Replanner::Impl {
   }
 
   // Body test for targets, as conservative as the front end's goal check (HybridAStar's
-  // point_free): the footprint circle's square grown by body_margin, the half height grown by
+  // point_free): the footprint radius of the body grown by body_margin, squared, the half height grown by
   // body_margin, any yaw. A target this accepts is not refused as GoalInCollision.
   bool target_blocked(const map::OccupancyQuery& m, const Eigen::Vector3d& p) const {
     const double margin = params.planner.front_end.body_margin;
-    const double r = params.body.footprint_radius() + margin;
+    const double r = detail::body_reach(params.body, margin).x();  // the front end's reach
     RobotBody b = params.body;
     b.shape = RobotBody::Shape::Box;
     // + 2 mm: body_collides shrinks the box by 1 mm; the front end rounds outward.

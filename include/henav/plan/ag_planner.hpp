@@ -13,11 +13,17 @@
 //     Q_k..Q_k+2 around Q_k+1); ground control points are held at the ground height and no
 //     control point of any candidate goes below it (so no point of the spline does: the map's
 //     floor is not inflated, and the true floor is exact).
-//  4. BsplineOptimizer::optimize (rebound, restarts, time re-allocation, refinement).
-//  5. The result must pass Trajectory::check_collision (robot body, whole duration) and the
-//     feasibility check (limits * (1 + feasibility_tolerance)).
+//  4. BsplineOptimizer::optimize (rebound, restarts, time re-allocation, refinement), by default
+//     on the configuration space of the body (detail::BodySpaceMap: a control point "collides"
+//     where the body grown by the front end's margin does not fit), so its collision cost, guide
+//     A* and checks keep the whole body out of obstacles, not only the centre.
+//  5. The result must pass the whole-trajectory body check (detail::BodyClearance: the body
+//     grown by half the front end's margin, any yaw, samples at most that margin apart along the
+//     curve, so the true body is clear between samples) and the feasibility check (limits *
+//     (1 + feasibility_tolerance)).
 //  6. Otherwise, when the front-end path itself is collision-free, the fit of step 2 (re-fitted at
-//     ts'/2 .. ts'/6 and time re-allocated when needed) is returned instead: the status is the front end's
+//     ts'/2 .. ts'/6 and time re-allocated when needed; from rest, slowed down uniformly when the
+//     re-allocation cannot bring it within the limits) is returned instead: the status is the front end's
 //     (Success or ApproximateSuccess), `used_fallback` is true and the message says so. A
 //     collision-free plan is never thrown away. Without a usable trajectory: OptimizerFailed (or
 //     Timeout / Cancelled when the Termination ended the optimiser).
@@ -46,7 +52,14 @@ struct HENAV_API AgPlannerParams {
   bool optimize = true;            // false: return the fitted front-end path (front-end-only baseline)
   bool fallback_to_front_end = true;  // step 6 above
   int min_samples = 7;             // EGO: at least 7 initial points
-  double collision_check_dt = 0.0; // s between body checks; 0 = half a map cell at max_vel
+  // Final body checks sample the curve at most 2 x (body_margin / 2) apart along it (so the true
+  // body is clear between samples); > 0: also at most collision_check_dt * max_vel apart.
+  double collision_check_dt = 0.0;
+  // The back end (collision cost, guide A*, its checks) works in the configuration space of the
+  // body grown by optimizer_body_margin (detail::BodySpaceMap), not on the centre point (ours;
+  // EGO's cost is point-based, which left many optimised trajectories touching obstacles).
+  bool body_aware_optimizer = true;
+  double optimizer_body_margin = -1.0;  // m (ours); < 0: front_end.body_margin (the front end's C-space)
   TrajectoryYawOptions yaw{};
 
   // Checks every part; the message names the field.

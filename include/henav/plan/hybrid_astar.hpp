@@ -21,9 +21,13 @@
 // unknown_is_occupied). The robot body is checked, not just its centre: see
 // HybridAStarParams::map_inflation_cells and body_margin.
 //
-// Memory: the node pool (pool_size nodes), the node hash table, the open-set heap and the
-// body-clearance cache are allocated in the constructor; search() allocates nothing for them
-// afterwards (the heap may grow past its reserved size, which is then kept). The returned
+// Memory: the node pool (pool_size nodes), the node hash table and the open-set heap are
+// allocated in the constructor, the body-clearance cache (detail::BodyClearance) at the first
+// search on a map of a new, larger size; search() allocates nothing for them afterwards (the
+// heap may grow past its reserved size, which is then kept).
+//
+// Collision checks are lazy by default (lazy_collision_check): a child is checked when popped or
+// when it competes for its voxel, which keeps exactly the nodes an eager check keeps. The returned
 // SearchResult owns its vectors (one allocation each per call). One instance is not thread-safe;
 // separate instances are independent.
 #include <cstddef>
@@ -37,6 +41,7 @@
 #include "henav/core/status.hpp"
 #include "henav/export.hpp"
 #include "henav/map/occupancy_query.hpp"
+#include "henav/plan/detail/body_clearance.hpp"
 #include "henav/plan/energy.hpp"
 #include "henav/plan/problem.hpp"
 #include "henav/plan/status.hpp"
@@ -51,6 +56,7 @@ struct HybridAStarParams {
   double max_tau = 0.6;            // s, primitive duration (FP max_tau)
   int duration_samples = 1;        // durations k/n * max_tau, k = 1..n (FP time_res = 1 -> one)
   int accel_samples = 5;           // aerial: per axis in [-a_max, a_max] -> 5^3 = 125 (FP)
+  int takeoff_accel_samples = 0;   // horizontal accelerations per axis of take-off primitives; 0 = accel_samples (ours)
   bool init_expansion = true;      // root also tries u = start.a for init_duration_samples durations (FP)
   double init_max_tau = 0.8;       // s (FP)
   int init_duration_samples = 20;  // (FP)
@@ -69,6 +75,9 @@ struct HybridAStarParams {
   double max_search_time_ms = 0.0; // extra time limit per search; 0 = only the Termination
   double near_end_distance = 1.0;  // m (Chebyshev) from the goal: try the one-shot (FP: 1/resolution voxels)
   bool shot_check_feasibility = true;  // reject shots over max_vel / max_acc (FP computes, never rejects)
+  // Check a child's primitive for collision only when it is popped or competes for its voxel
+  // (ours; same result as checking every child, far fewer checks). false: check every child.
+  bool lazy_collision_check = true;
 
   // --- Energy (accumulated; HE-Nav paper §IV-A, planner-spec item 3) ---
   EnergyModel energy{};
@@ -126,13 +135,17 @@ struct HENAV_API PathSegment {
 
   // State at local time tl in [0, duration] (clamped); sample.t = t0 + tl.
   PathSample evaluate(double tl) const;
+  // Position only (the collision checks' hot path): same as evaluate(tl).p, no yaw / atan2.
+  Eigen::Vector3d position(double tl) const;
   PathSample end() const { return evaluate(duration); }
 };
 
 struct SearchStats {
   std::size_t expansions = 0;       // nodes popped and expanded
   std::size_t nodes_allocated = 0;  // pool nodes used
-  std::size_t body_checks = 0;      // body-clearance cells evaluated on the map (cache misses)
+  std::size_t body_checks = 0;      // body-clearance ranges evaluated on the map (cache misses)
+  std::size_t lazy_checks = 0;      // primitives collision-checked lazily (on pop or on a voxel conflict)
+  std::size_t lazy_rejected = 0;    // ... of which collided (the node was dropped)
   double time_ms = 0.0;             // wall time of search()
   double best_cost = 0.0;           // g of the returned path (incl. the shot)
   bool shot = false;                // the path ends with the analytic one-shot
@@ -170,6 +183,11 @@ class HENAV_API HybridAStar {
   // Never throws for planning outcomes; see PlanStatus. The problem's map is queried only
   // during the call.
   SearchResult search(const PlanningProblem& problem, const Termination& termination = Termination::never());
+
+  // The body-clearance cache of the last search (bound to its map and body; valid while that
+  // map is unchanged and alive). AgPlanner lends it to the back end so the optimiser's
+  // configuration-space queries reuse the front end's answers.
+  detail::BodyClearance& clearance();
 
  private:
   struct Impl;

@@ -13,6 +13,7 @@
 #include "henav/map/local_map.hpp"
 #include "henav/plan/cost_term.hpp"
 #include "henav/sim/world.hpp"
+#include "plan_scene.hpp"
 
 namespace henav::plan::test {
 
@@ -75,15 +76,7 @@ inline void add_box(map::LocalMap& m, const Eigen::Vector3d& lo, const Eigen::Ve
       for (double x = lo.x() + 0.5 * r; x < hi.x(); x += r) m.set_cell({x, y, z}, map::CellState::Occupied);
 }
 
-// The true world voxelised (Overlap rule) into a LocalMap window centred on `centre`.
-inline void load_world(map::LocalMap& m, const sim::World& world) {
-  const Aabb b = m.bounds();
-  const double r = m.resolution();
-  const sim::VoxelGrid g = world.voxelize(r, b);
-  for (int k = 0; k < g.nz; ++k)
-    for (int j = 0; j < g.ny; ++j)
-      for (int i = 0; i < g.nx; ++i)
-        m.set_cell(g.centre(i, j, k), g.occupied(i, j, k) ? map::CellState::Occupied : map::CellState::Free);
-}
+// The true world into a LocalMap window: the shared rule of plan_scene.hpp.
+inline void load_world(map::LocalMap& m, const sim::World& world) { fill_local_map_from_world(m, world); }
 
 }  // namespace henav::plan::test

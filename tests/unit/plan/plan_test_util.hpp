@@ -18,6 +18,7 @@
 #include "henav/map/occupancy_query.hpp"
 #include "henav/plan/hybrid_astar.hpp"
 #include "henav/sim/world.hpp"
+#include "plan_scene.hpp"
 
 namespace henav::plan::test {
 
@@ -134,16 +135,6 @@ class GridMap final : public map::OccupancyQuery {
   std::vector<std::uint8_t> inflated_;
 };
 
-// Region snapped outward to whole cells.
-inline Aabb snap_region(const Aabb& r, double res) {
-  Aabb s;
-  for (int a = 0; a < 3; ++a) {
-    s.min[a] = std::floor(r.min[a] / res + 1e-9) * res;
-    s.max[a] = std::ceil(r.max[a] / res - 1e-9) * res;
-  }
-  return s;
-}
-
 // The ground-truth occupancy of `world` over `region` (z from 0), Overlap rule, inflated.
 inline std::unique_ptr<GridMap> grid_from_world(const sim::World& world, const Aabb& region, double res = 0.1,
                                                 int inflation_cells = 1, double ceiling = 2.5) {
@@ -162,24 +153,6 @@ inline std::unique_ptr<GridMap> grid_from_world(const sim::World& world, const A
       }
   grid->finalize();
   return grid;
-}
-
-// A LocalMap (HE-Nav defaults, 0.1 m inflation) whose window is centred on `centre` with `size`,
-// every cell set from the world's voxels (observed free or occupied).
-inline std::unique_ptr<map::LocalMap> local_map_from_world(const sim::World& world, const Eigen::Vector3d& centre,
-                                                           const Eigen::Vector3d& size) {
-  map::LocalMapOptions o;
-  o.size = size;
-  auto m = std::make_unique<map::LocalMap>(o, centre);
-  Aabb r = m->bounds();
-  r.min.z() = std::max(0.0, r.min.z());
-  r.max.z() = std::min(o.ceiling_height, r.max.z());
-  const sim::VoxelGrid v = world.voxelize(o.resolution, snap_region(r, o.resolution), sim::VoxelRule::Overlap);
-  for (int k = 0; k < v.nz; ++k)
-    for (int j = 0; j < v.ny; ++j)
-      for (int i = 0; i < v.nx; ++i)
-        m->set_cell(v.centre(i, j, k), v.occupied(i, j, k) ? map::CellState::Occupied : map::CellState::Free);
-  return m;
 }
 
 // A hand-built world of axis-aligned walls (boxes given by min/max corners).

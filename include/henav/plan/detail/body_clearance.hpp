@@ -1,0 +1,114 @@
+#pragma once
+// BodyClearance: "does the robot body fit at p" against the inflated map, exact and cached.
+// Shared by the hybrid A* front end and (through BodySpaceMap) by the back end, so the two see
+// the same configuration space.
+//
+// The body fits at p when every map cell meeting the axis-aligned box p +- reach is free
+// (is_occupied_inflated false; and, when unknown_is_occupied, not Unknown). With `reach` the
+// largest horizontal half-extent of the body over all yaws (its footprint radius) plus a margin,
+// the answer holds for every heading. The cell range [lo, hi] of p is exact; ranges are covered
+// by inflated queries 2 * inflation_cells + 1 cells apart (the map's inflation fills the gaps).
+// Below the floor: a centre lower than `ground_z` never fits; the range's lower z is clamped to
+// the floor cell (the map's floor is not an obstacle). Assumes map cells aligned to multiples
+// of the resolution (LocalMap's convention).
+//
+// Cache: a dense array indexed by the range's lower cell, 2 bits (unknown / free / blocked) for
+// each of the 8 (ext_x, ext_y, ext_z) combinations a box of this size can span, stamped with a
+// generation (reset() is O(1)). It grows to the largest map seen and is reused: after warm-up
+// free() allocates nothing. Not thread-safe.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "henav/core/robot_body.hpp"
+#include "henav/export.hpp"
+#include "henav/map/occupancy_query.hpp"
+
+namespace henav::plan::detail {
+
+struct BodyClearanceConfig {
+  Eigen::Vector3d reach = Eigen::Vector3d(0.3, 0.3, 0.12);  // m, half-extents of the checked box
+  double ground_z = 0.1;          // m, lowest allowed body-centre z (floor + half height)
+  double floor_height = 0.0;      // m, the floor (cells below it are not asked)
+  int inflation_cells = 1;        // the map's inflation in whole cells (0 = ask every cell)
+  bool unknown_is_occupied = false;
+  bool outside_is_blocked = true; // a centre outside the map's bounds does not fit
+  map::Predictions predictions = map::Predictions::Include;
+};
+
+// Half-extents of the box that holds `body` grown by `margin` on every side, at any yaw: the
+// footprint radius of the grown body horizontally, the grown half height vertically. A body
+// check with this reach agrees with (is never less conservative than) a yaw-aware check of the
+// grown body (Trajectory::check_collision with the body grown by the same margin).
+inline Eigen::Vector3d body_reach(const RobotBody& body, double margin) {
+  const double r = body.shape == RobotBody::Shape::Box
+                       ? (0.5 * body.box_size.head<2>() + Eigen::Vector2d::Constant(margin)).norm()
+                       : body.cylinder_radius + margin;
+  return Eigen::Vector3d(r, r, body.half_height() + margin);
+}
+
+class HENAV_API BodyClearance {
+ public:
+  // Binds the map and the body for the next queries; O(1) except when the cache must grow.
+  void reset(const map::OccupancyQuery& map, const BodyClearanceConfig& config);
+  // True when the body fits at p (see above). NaN -> false.
+  bool free(const Eigen::Vector3d& p) { return free(p, cfg_.outside_is_blocked); }
+  // Same, with the window-edge rule given per call (the cached answers do not depend on it), so
+  // one cache can serve a user that rejects centres outside the map and one that does not.
+  bool free(const Eigen::Vector3d& p, bool outside_is_blocked);
+  // The uncached answer (reference for tests and the fallback for unusual ranges).
+  bool free_uncached(const Eigen::Vector3d& p) const;
+
+  std::size_t evaluations() const { return evaluations_; }  // ranges computed on the map since reset()
+  std::size_t lookups() const { return lookups_; }
+  const BodyClearanceConfig& config() const { return cfg_; }
+  const map::OccupancyQuery* map() const { return map_; }
+
+ private:
+  bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
+  bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
+
+  const map::OccupancyQuery* map_ = nullptr;
+  BodyClearanceConfig cfg_{};
+  double res_ = 0.1;
+  int floor_cell_ = 0;
+  Eigen::Vector3i cell_lo_ = Eigen::Vector3i::Zero(), cell_hi_ = Eigen::Vector3i::Zero();
+  Eigen::Vector3i cell_last_ = Eigen::Vector3i::Zero();  // last cell inside the bounds
+  Eigen::Vector3i base_ = Eigen::Vector3i::Zero(), dims_ = Eigen::Vector3i::Zero();
+  Eigen::Vector3i ext0_ = Eigen::Vector3i::Zero();  // smallest ext per axis; ext0 and ext0 + 1 are cached
+  std::vector<std::uint32_t> cache_;  // (generation << 16) | 8 x 2 bits
+  std::uint32_t gen_ = 0;
+  mutable std::size_t evaluations_ = 0;
+  std::size_t lookups_ = 0;
+};
+
+// The configuration space of the body as an OccupancyQuery: is_occupied_inflated(p) is true
+// where the body does not fit at p (BodyClearance with outside_is_blocked false, so the window
+// edge behaves as the plain map's). The back end runs on it unchanged: its point checks, guide
+// A* and {p, v} pairs then keep the whole body, not only its centre, out of obstacles.
+// state() and ray_blocked() answer for the centre point, like the wrapped map, except that
+// ray_blocked(inflated = true) walks the configuration space at a quarter cell.
+class HENAV_API BodySpaceMap final : public map::OccupancyQuery {
+ public:
+  explicit BodySpaceMap(BodyClearance* clearance) : c_(clearance) {}
+  // Rebinds to another clearance (e.g. the front end's, to reuse its cache).
+  void bind(BodyClearance* clearance) { c_ = clearance; }
+  double resolution() const override { return c_->map()->resolution(); }
+  Aabb bounds() const override { return c_->map()->bounds(); }
+  map::CellState state(const Eigen::Vector3d& p, map::Predictions predictions = map::Predictions::Include) const override {
+    return c_->map()->state(p, predictions);
+  }
+  bool is_occupied_inflated(const Eigen::Vector3d& p, map::Predictions = map::Predictions::Include) const override {
+    return !c_->free(p, false);
+  }
+  bool ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to, bool inflated,
+                   map::Predictions predictions = map::Predictions::Include,
+                   Eigen::Vector3d* hit = nullptr) const override;
+
+ private:
+  BodyClearance* c_;
+};
+
+}  // namespace henav::plan::detail

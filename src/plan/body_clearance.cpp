@@ -1,0 +1,161 @@
+// Exact, cached body-fits-here test shared by the front end and the back end (see
+// include/henav/plan/detail/body_clearance.hpp).
+#include "henav/plan/detail/body_clearance.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace henav::plan::detail {
+namespace {
+
+constexpr double kCellBias = 1e-6;  // keeps exact cell boundaries (z = ground height) stable
+
+// Query positions covering cells [lo, hi] with inflated queries of half-width c.
+int cover(int lo, int hi, int c, int* out) {
+  if (hi - lo <= 2 * c) {
+    out[0] = lo + (hi - lo) / 2;
+    return 1;
+  }
+  int n = 0;
+  for (int q = lo + c; q + c < hi && n < 63; q += 2 * c + 1) out[n++] = q;
+  out[n++] = hi - c;
+  return n;
+}
+
+int cell_floor(double v, double res) { return static_cast<int>(std::floor(v / res + kCellBias)); }
+
+}  // namespace
+
+void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceConfig& config) {
+  map_ = &map;
+  cfg_ = config;
+  res_ = map.resolution() > 0.0 ? map.resolution() : 0.1;
+  floor_cell_ = cell_floor(cfg_.floor_height, res_);
+  evaluations_ = 0;
+  lookups_ = 0;
+  const Aabb b = map.bounds();
+  if (!b.min.allFinite() || !b.max.allFinite()) {
+    dims_.setZero();
+    return;
+  }
+  for (int a = 0; a < 3; ++a) {
+    cell_lo_[a] = cell_floor(b.min[a], res_);
+    cell_hi_[a] = cell_floor(b.max[a], res_);
+    cell_last_[a] = static_cast<int>(std::floor(b.max[a] / res_ - kCellBias));
+    const double d = 2.0 * cfg_.reach[a] / res_;
+    ext0_[a] = std::max(0, static_cast<int>(std::floor(d - 1e-6)));
+  }
+  // Lower range corners of centres inside the bounds (and a cell either side).
+  const Eigen::Vector3i reach_cells(static_cast<int>(std::ceil(cfg_.reach.x() / res_)) + 2,
+                                    static_cast<int>(std::ceil(cfg_.reach.y() / res_)) + 2,
+                                    static_cast<int>(std::ceil(cfg_.reach.z() / res_)) + 2);
+  base_ = cell_lo_ - reach_cells;
+  dims_ = cell_hi_ - base_ + Eigen::Vector3i::Ones();
+  const std::size_t need = static_cast<std::size_t>(dims_.x()) * static_cast<std::size_t>(dims_.y()) *
+                           static_cast<std::size_t>(dims_.z());
+  if (need > (std::size_t{1} << 26)) {  // huge map: no dense cache, compute every query
+    dims_.setZero();
+    return;
+  }
+  if (cache_.size() < need) {
+    cache_.assign(need, 0u);
+    gen_ = 0;
+  }
+  ++gen_;
+  if (gen_ >= 0xFFFFu) {  // stamps wrap: clear
+    std::fill(cache_.begin(), cache_.end(), 0u);
+    gen_ = 1;
+  }
+}
+
+bool BodyClearance::range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const {
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = static_cast<int>(std::floor((p[a] - cfg_.reach[a]) / res_ - 1e-9));
+    hi[a] = static_cast<int>(std::floor((p[a] + cfg_.reach[a]) / res_ + 1e-9));
+  }
+  // The floor is handled by the z >= ground_z rule.
+  lo.z() = std::max(lo.z(), floor_cell_);
+  hi.z() = std::max(hi.z(), lo.z());
+  return true;
+}
+
+bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
+  ++evaluations_;
+  const int c = cfg_.inflation_cells;
+  // Only cells inside the map can be occupied; covering queries outside it would see no
+  // inflation and miss obstacles in the map's edge cells.
+  Eigen::Vector3i a = lo.cwiseMax(cell_lo_), b = hi.cwiseMin(cell_last_);
+  if ((a.array() <= b.array()).all()) {
+    int qx[64], qy[64], qz[64];
+    const int nx = cover(a.x(), b.x(), c, qx), ny = cover(a.y(), b.y(), c, qy), nz = cover(a.z(), b.z(), c, qz);
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          const Eigen::Vector3d q((qx[i] + 0.5) * res_, (qy[j] + 0.5) * res_, (qz[k] + 0.5) * res_);
+          if (map_->is_occupied_inflated(q, cfg_.predictions)) return false;
+        }
+  }
+  if (cfg_.unknown_is_occupied) {
+    // Unknown is not inflated by the map, so every covered cell is asked.
+    for (int z = lo.z(); z <= hi.z(); ++z)
+      for (int y = lo.y(); y <= hi.y(); ++y)
+        for (int x = lo.x(); x <= hi.x(); ++x) {
+          const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
+          if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return false;
+        }
+  }
+  return true;
+}
+
+bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
+  if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
+  const Eigen::Vector3i c(cell_floor(p.x(), res_), cell_floor(p.y(), res_), cell_floor(p.z(), res_));
+  if (cfg_.outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
+    return false;
+  Eigen::Vector3i lo, hi;
+  range(p, lo, hi);
+  return compute(lo, hi);
+}
+
+bool BodyClearance::free(const Eigen::Vector3d& p, bool outside_is_blocked) {
+  ++lookups_;
+  if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
+  const Eigen::Vector3i c(cell_floor(p.x(), res_), cell_floor(p.y(), res_), cell_floor(p.z(), res_));
+  if (outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
+    return false;
+  Eigen::Vector3i lo, hi;
+  range(p, lo, hi);
+  const Eigen::Vector3i rel = lo - base_;
+  const Eigen::Vector3i ext = hi - lo - ext0_;
+  if (dims_.x() == 0 || (rel.array() < 0).any() || (rel.array() >= dims_.array()).any() ||
+      (ext.array() < 0).any() || (ext.array() > 1).any())
+    return compute(lo, hi);
+  const std::size_t idx = (static_cast<std::size_t>(rel.z()) * static_cast<std::size_t>(dims_.y()) +
+                           static_cast<std::size_t>(rel.y())) * static_cast<std::size_t>(dims_.x()) +
+                          static_cast<std::size_t>(rel.x());
+  std::uint32_t& e = cache_[idx];
+  if ((e >> 16) != gen_) e = gen_ << 16;
+  const int shift = 2 * (ext.x() | ext.y() << 1 | ext.z() << 2);
+  const std::uint32_t v = (e >> shift) & 3u;
+  if (v != 0u) return v == 1u;
+  const bool f = compute(lo, hi);
+  e |= (f ? 1u : 2u) << shift;
+  return f;
+}
+
+bool BodySpaceMap::ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to, bool inflated,
+                               map::Predictions predictions, Eigen::Vector3d* hit) const {
+  if (!inflated) return c_->map()->ray_blocked(from, to, false, predictions, hit);
+  const double step = 0.25 * resolution();
+  const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / step)));
+  for (int k = 0; k <= n; ++k) {
+    const Eigen::Vector3d p = from + (to - from) * (static_cast<double>(k) / n);
+    if (!c_->free(p, false)) {
+      if (hit) *hit = p;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace henav::plan::detail
