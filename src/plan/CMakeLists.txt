@@ -3,7 +3,7 @@
 #   backend.cmake   B-spline, cost terms, guide A*, NLopt optimiser, refinement
 #   planner.cmake   AG-Planner (front end + back end + modes) and the replanner
 set(HENAV_PLAN_SOURCES "")
-foreach(area frontend backend planner)
+foreach(area frontend backend planner baselines)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
 endforeach()
 if(HENAV_PLAN_SOURCES)
