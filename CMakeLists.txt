@@ -25,12 +25,13 @@ endif()
 
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/henav/version.hpp @ONLY)
 
-# Components in dependency order (core <- ssc; core <- map <- plan <- sim). A component's
+# Components in dependency order (core <- ssc; core <- map <- plan; ssc, map, plan <- pipeline <- sim). A component's
 # CMakeLists creates its target only once it has content.
 add_subdirectory(src/core)
 add_subdirectory(src/ssc)
 add_subdirectory(src/map)
 add_subdirectory(src/plan)
+add_subdirectory(src/pipeline)
 add_subdirectory(src/sim)
 
 # Umbrella target: every component that exists.

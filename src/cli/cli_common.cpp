@@ -15,6 +15,13 @@ const std::map<std::string, sim::WorldKind>& world_kinds() {
 
 sim::WorldKind WorldChoice::kind() const { return world_kinds().at(name); }
 
+sim::WorldKind world_kind(const std::string& name) { return world_kinds().at(name); }
+
+std::vector<std::string> world_names() {
+  // In the order the docs list them, not alphabetical.
+  return {"room", "corridor", "forest"};
+}
+
 void add_world_options(CLI::App& app, WorldChoice& world) {
   std::vector<std::string> names;
   for (const auto& entry : world_kinds()) names.push_back(entry.first);

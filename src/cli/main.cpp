@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   henav::cli::add_demo_command(app);
   henav::cli::add_world_command(app);
   henav::cli::add_info_command(app);
+  henav::cli::add_sim_command(app);
+  henav::cli::add_report_command(app);
 
   try {
     app.parse(argc, argv);

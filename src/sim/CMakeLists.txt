@@ -12,5 +12,5 @@ henav_add_library(sim
     campaign.cpp
     report.cpp
     trial_svg.cpp
-  PUBLIC_DEPS henav::core henav::plan
+  PUBLIC_DEPS henav::core henav::plan henav::pipeline
   PRIVATE_DEPS fcl)

@@ -13,8 +13,10 @@
 
 #include <Eigen/Core>
 
+#include "henav/core/robot_body.hpp"
 #include "henav/core/status.hpp"
 #include "henav/export.hpp"
+#include "henav/plan/energy.hpp"
 #include "henav/plan/status.hpp"
 #include "henav/sim/depth_camera.hpp"
 #include "henav/sim/world.hpp"
@@ -46,6 +48,19 @@ struct HENAV_API TrialSpec {
   double tracking_noise_m = 0.0;    // stddev of seeded position noise added to each setpoint (0 = perfect)
   std::string weights_path;         // network weights for Method::Henav (empty: none, runs without and says so)
   bool record_path = true;          // keep TrialResult::path (for pictures)
+  // Ends the trial (failed, not timed out) when the planner has failed this many calls and never
+  // produced a trajectory: a method that cannot plan from the start would otherwise replan at
+  // the control rate until the timeout (ours; 300 = 3 s of updates at 100 Hz).
+  int max_failures_without_trajectory = 300;
+  // Additions (defaults keep the fields above the whole story):
+  // A hand-made world used instead of generate_world(world, seed); required when world is Custom.
+  // Its start and goal are the trial's.
+  std::optional<World> custom_world;
+  RobotBody body{};                 // the robot (planner body and FCL truth collision)
+  plan::EnergyModel energy{};       // energy_j integrates this over the executed motion
+  DepthCameraOptions camera{};      // camera sensing (its seed 0 = derived from `seed`)
+  // Timeouts, rates and tolerances finite and > 0, camera_rate_hz <= control_rate_hz, noise >= 0,
+  // a Custom world only with custom_world, valid body / energy / camera; the message names the field.
   Status validate() const;
 };
 

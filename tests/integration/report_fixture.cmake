@@ -1,0 +1,43 @@
+# `henav report` on the committed JSONL fixture: the table's numbers are worked out by hand in
+# tests/data/trials/README.md. Several files are read as their concatenation.
+function(run_report out_var)
+  execute_process(COMMAND ${HENAV} report ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "henav report ${ARGN} failed (${rc}): ${err}")
+  endif()
+  string(REGEX REPLACE " +" " " out "${out}")
+  set(${out_var} "${out}" PARENT_SCOPE)
+endfunction()
+
+function(expect text needle)
+  string(FIND "${text}" "${needle}" pos)
+  if(pos EQUAL -1)
+    message(FATAL_ERROR "missing \"${needle}\" in:\n${text}")
+  endif()
+endfunction()
+
+run_report(text ${FIXTURE})
+expect("${text}" "room, camera sensing\nmethod n success 95% CI move s fly s drive s energy J plan med ms plan p95 ms esdf ms coll t/o other\n")
+expect("${text}" "\nhenav 3 66.7 % [20.8, 93.9] 13.00 5.00 8.00 7000.0 0.60 0.90 - 1 0 0\n")
+expect("${text}" "\nesdf 3 100.0 % [43.9, 100.0] 16.00 8.00 8.00 11000.0 5.00 8.00 3.50 0 0 0\n")
+expect("${text}" "corridor, camera sensing\n")
+expect("${text}" "\nhenav 2 50.0 % [9.5, 90.5] 16.20 2.50 13.70 5975.5 0.90 1.40 - 0 1 0\n")
+string(FIND "${text}" "room, camera" room_at)
+string(FIND "${text}" "corridor, camera" corridor_at)
+if(corridor_at LESS room_at)
+  message(FATAL_ERROR "corridor before room:\n${text}")
+endif()
+
+run_report(md ${FIXTURE} --markdown)
+expect("${md}" "| world | sensing | method | n | success | 95 % CI |")
+expect("${md}" "| room | camera | henav | 3 | 66.7 % | 20.8-93.9 % | 13.00 | 5.00 | 8.00 | 7000.0 | 0.60 | 0.90 | - | 1 | 0 | 0 |")
+expect("${md}" "| corridor | camera | henav | 2 | 50.0 % | 9.5-90.5 % | 16.20 |")
+
+# Two files (e.g. two shards) are one campaign: counts add up, rates and means stay.
+file(MAKE_DIRECTORY ${OUT})
+run_report(twice ${FIXTURE} ${FIXTURE} --svg ${OUT}/chart.svg)
+expect("${twice}" "\nhenav 6 66.7 % [30.0, 90.3] 13.00 5.00 8.00 7000.0 0.60 0.90 - 2 0 0\n")
+file(READ ${OUT}/chart.svg svg)
+expect("${svg}" "<svg")
+expect("${svg}" "class=\"bar success\" data-method=\"esdf\"")
+expect("${svg}" "</svg>")
