@@ -30,5 +30,7 @@ void add_world_command(CLI::App& app);
 void add_info_command(CLI::App& app);
 void add_sim_command(CLI::App& app);
 void add_report_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
+void add_dataset_command(CLI::App& app);
 
 }  // namespace henav::cli

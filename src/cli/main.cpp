@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   henav::cli::add_info_command(app);
   henav::cli::add_sim_command(app);
   henav::cli::add_report_command(app);
+  henav::cli::add_dataset_command(app);
+  henav::cli::add_eval_command(app);
 
   try {
     app.parse(argc, argv);

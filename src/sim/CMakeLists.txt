@@ -12,5 +12,6 @@ henav_add_library(sim
     campaign.cpp
     report.cpp
     trial_svg.cpp
+    ssc_dataset.cpp
   PUBLIC_DEPS henav::core henav::plan henav::pipeline
   PRIVATE_DEPS fcl)

@@ -257,6 +257,40 @@ Status WorldParams::validate() const {
   return Status::ok();
 }
 
+namespace {
+// Walks the BFS distances back from `goal` to the start (distance 0), preferring the lowest
+// neighbour, and returns body centres from start to goal.
+std::vector<Eigen::Vector3d> backtrack_path(const std::vector<std::int32_t>& dist, std::size_t goal, int nx, int ny,
+                                            int kmax, const VoxelGrid& g, double half_height) {
+  const std::size_t layer = static_cast<std::size_t>(nx) * ny;
+  std::vector<Eigen::Vector3d> path;
+  std::size_t c = goal;
+  for (;;) {
+    const int k = static_cast<int>(c / layer);
+    const std::size_t r = c % layer;
+    const int j = static_cast<int>(r / nx), i = static_cast<int>(r % nx);
+    path.emplace_back(g.origin.x() + (i + 0.5) * g.resolution, g.origin.y() + (j + 0.5) * g.resolution,
+                      g.origin.z() + k * g.resolution + half_height);
+    if (dist[c] == 0) break;
+    const std::int32_t want = dist[c] - 1;
+    std::size_t next = c;
+    auto consider = [&](bool ok, std::size_t n) {
+      if (ok && next == c && dist[n] == want) next = n;
+    };
+    consider(k > 0, c - layer);  // down first: keep the path low
+    consider(i > 0, c - 1);
+    consider(i + 1 < nx, c + 1);
+    consider(j > 0, c - nx);
+    consider(j + 1 < ny, c + nx);
+    consider(k < kmax, c + layer);
+    if (next == c) break;  // cannot happen with consistent BFS distances
+    c = next;
+  }
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+}  // namespace
+
 PathProof prove_path(const World& world, const RobotBody& robot, double ceiling, double resolution) {
   if (Status s = robot.validate(); !s) throw Error(ErrorCode::InvalidArgument, s.message(), "prove_path");
   if (!(positive(resolution) && ceiling > 2.0 * robot.half_height()))
@@ -330,6 +364,7 @@ PathProof prove_path(const World& world, const RobotBody& robot, double ceiling,
     if (c == goal) {
       out.found = true;
       out.path_cells = dist[c] + 1;
+      out.path = backtrack_path(dist, c, nx, ny, kmax, g, robot.half_height());
       return out;
     }
     const int k = static_cast<int>(c / layer);

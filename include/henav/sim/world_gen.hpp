@@ -3,6 +3,7 @@
 // and a forest. The same (kind, seed, params) gives the same world everywhere; each world is
 // proven passable for the robot (see prove_path) or redrawn with a derived seed.
 #include <cstdint>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -112,6 +113,9 @@ struct PathProof {
   bool found = false;
   int path_cells = 0;      // cells on the shortest 6-connected path (0 when not found)
   long expanded = 0;       // cells popped by the BFS
+  // Body-centre positions of that path from start to goal (cell centres in xy, the body resting
+  // on the cell's bottom layer in z); where several shortest paths exist, the lowest is taken.
+  std::vector<Eigen::Vector3d> path;
 };
 
 // Is there a collision-free path for `robot` from start to goal? The world is voxelised (Overlap

@@ -1,0 +1,230 @@
+"""Trains LBSCNet (the PyTorch reference, tools/lbscnet/model.py) on SemanticKITTI-layout data
+with the paper's losses and schedule (lbscnet-spec.md §4), and exports the best checkpoint
+(by validation completion IoU) to the henav weight file.
+
+    cd tools && /usr/bin/python3 -m lbscnet.train --data DATA --config robot_local --out RUN_DIR \
+        [--epochs 80] [--batch 2] [--sem-base 16] [--threads 2] [--resume] [--limit-train N]
+
+RUN_DIR/last.pt (resumable: model, optimiser, schedule, epoch, best), RUN_DIR/best.pt,
+RUN_DIR/best.hnw (what the C++ engine loads), RUN_DIR/log.jsonl (one line per epoch).
+
+Losses (spec §4): main = 3 x [weighted CE + Lovasz-softmax] on the 1:1 logits; semantic branch:
+CE (weights w_ss) + Lovasz on the per-voxel majority of point labels at scales 2, 4, 8 (train
+ids c -> c - 1, empty ignored); completion branch: CE + Lovasz on binary occupancy at 1/2,
+1/4, 1/8; all summed. Class weights: w_c = 1 / ln(n_c + 0.001) with n_c the class's valid voxel
+count over (a sample of) the training split. Adam lr 1e-3, lr_e = 1e-3 * 0.98^(e - 1).
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from .configs import get_config
+from .data import IGNORE, SscDataset, collate, voxel_counts
+from .export import export_model
+from .model import LBSCNet
+from .sparse import crop_points, voxelize
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import ssc_metrics  # noqa: E402
+
+
+def lovasz_grad(gt_sorted):
+    gts = gt_sorted.sum()
+    intersection = gts - gt_sorted.cumsum(0)
+    union = gts + (1.0 - gt_sorted).cumsum(0)
+    jaccard = 1.0 - intersection / union
+    if gt_sorted.numel() > 1:
+        jaccard[1:] = jaccard[1:] - jaccard[:-1]
+    return jaccard
+
+
+def lovasz_softmax(probs, labels, ignore=IGNORE):
+    """probs [P, C] (softmax), labels [P]; mean over classes present in the labels (Berman et al.)."""
+    keep = labels != ignore
+    probs, labels = probs[keep], labels[keep]
+    if probs.numel() == 0:
+        return probs.sum() * 0.0
+    losses = []
+    for c in range(probs.shape[1]):
+        fg = (labels == c).float()
+        if fg.sum() == 0:
+            continue
+        errors = (fg - probs[:, c]).abs()
+        errors_sorted, perm = torch.sort(errors, descending=True)
+        losses.append(torch.dot(errors_sorted, lovasz_grad(fg[perm])))
+    return torch.stack(losses).mean() if losses else probs.sum() * 0.0
+
+
+def ce_lovasz(logits, target, weight=None):
+    """logits [B, C, ...] or [P, C]; target [B, ...] or [P]."""
+    ce = F.cross_entropy(logits, target, weight=weight, ignore_index=IGNORE)
+    if logits.dim() > 2:
+        c = logits.shape[1]
+        flat = logits.movedim(1, -1).reshape(-1, c)
+        target = target.reshape(-1)
+    else:
+        flat = logits
+    return ce + lovasz_softmax(F.softmax(flat, dim=1), target)
+
+
+def point_majority(labels, inverse, n_voxels, num_classes):
+    one_hot = F.one_hot(labels.clamp(0, num_classes - 1), num_classes).float()
+    votes = torch.zeros(n_voxels, num_classes).index_add_(0, inverse, one_hot)
+    v = votes.argmax(1)
+    return torch.where(v == 0, torch.full_like(v, IGNORE), v - 1)  # empty ignored, c -> c - 1
+
+
+def losses(model, batch, w_sc, w_ss):
+    cfg = model.cfg
+    c = cfg.num_classes
+    out = model(batch["points"], batch["occupancy"], return_intermediates=True)
+    total = {}
+    total["main"] = 3.0 * ce_lovasz(out["pred_semantic_1_1"], batch["labels"][1], w_sc)
+    # Semantic branch: point labels of the kept points, voted per voxel at each scale.
+    kept = [crop_points(torch.cat([p, l[:, None].float()], 1), cfg.lim_min, cfg.lim_max, cfg.crop_margin)[:, 4]
+            for p, l in zip(batch["points"], batch["point_labels"])]
+    plab = torch.cat(kept).long()
+    _, _, vox = voxelize(batch["points"], cfg)
+    for k, s in ((1, 2.0), (2, 4.0), (3, 8.0)):
+        head = getattr(model.sem_branch, f"out{2 ** k}")
+        logits = head(out[f"sgfe{k}"])
+        target = point_majority(plab, vox[s]["inverse"], vox[s]["coords"].shape[0], c)
+        total[f"sem{2 ** k}"] = ce_lovasz(logits, target, w_ss)
+    # Completion branch: binary occupancy at 1/2, 1/4, 1/8, logits permuted to (x, y, z).
+    for k, f in ((1, 2), (2, 4), (3, 8)):
+        head = getattr(model.com_branch, f"out{f}")
+        logits = head(out[f"res{k}"]).permute(0, 1, 4, 3, 2)
+        lab = batch["labels"][f]
+        target = torch.where(lab == IGNORE, lab, ((lab > 0) & (lab < c)).long())
+        total[f"com{f}"] = ce_lovasz(logits, target)
+    return sum(total.values()), {k: float(v) for k, v in total.items()}
+
+
+def evaluate(model, loader, num_classes):
+    model.eval()
+    m = ssc_metrics.CompletionMetrics(num_classes)
+    with torch.no_grad():
+        for batch in loader:
+            pred = model(batch["points"], batch["occupancy"])["pred_semantic_1_1"].argmax(1)
+            m.add(pred.numpy(), batch["labels"][1].numpy())
+    model.train()
+    return m.scores()
+
+
+def progress(epoch, i, n, loss, t0, stream=sys.stderr):
+    width = 30
+    done = int(width * i / max(n, 1))
+    rate = (time.time() - t0) / max(i, 1)
+    stream.write(f"\repoch {epoch} [{'#' * done}{'.' * (width - done)}] {i}/{n} loss {loss:.3f} "
+                 f"{rate:.1f} s/it eta {rate * (n - i):.0f} s ")
+    stream.flush()
+
+
+def git_commit():
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def make_config(name, sem_base):
+    cfg = get_config(name)
+    if sem_base and sem_base != cfg.sem_base:
+        s = sem_base
+        c3 = 8 * s * 8 // cfg.grid[2]  # tie: c3 * Z / 8 = unet[3] / 2 = 8 S
+        cfg = dataclasses.replace(cfg, sem_base=s, com_channels=(max(1, c3 // 4), max(1, c3 // 2), c3)).validate()
+    return cfg
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="Train LBSCNet on SemanticKITTI-layout data")
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--config", default="robot_local")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--epochs", type=int, default=80)
+    ap.add_argument("--batch", type=int, default=2)
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--sem-base", type=int, default=0, help="narrower network: S (com widths follow the ties)")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=10)
+    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--limit-train", type=int, default=0, help="use only the first N training frames")
+    ap.add_argument("--weight-sample", type=int, default=200, help="frames sampled for the class weights")
+    a = ap.parse_args(argv)
+
+    torch.set_num_threads(a.threads)
+    torch.manual_seed(a.seed)
+    cfg = make_config(a.config, a.sem_base)
+    os.makedirs(a.out, exist_ok=True)
+    train_set = SscDataset(a.data, "train", cfg, augment=True, seed=a.seed)
+    if a.limit_train:
+        train_set.items = train_set.items[: a.limit_train]
+    val_set = SscDataset(a.data, "val", cfg)
+    counts = voxel_counts(train_set, cfg.num_classes, a.weight_sample)
+    w_sc = torch.tensor(1.0 / np.log(counts + 0.001 + 1.0), dtype=torch.float32)  # +1: a class with 0 voxels
+    w_ss = w_sc[1:].clone()
+    loader = torch.utils.data.DataLoader(train_set, batch_size=a.batch, shuffle=True, collate_fn=collate,
+                                         generator=torch.Generator().manual_seed(a.seed))
+    val_loader = torch.utils.data.DataLoader(val_set, batch_size=a.batch, collate_fn=collate)
+
+    model = LBSCNet(cfg, with_heads=True)
+    opt = torch.optim.Adam(model.parameters(), lr=a.lr, betas=(0.9, 0.999), eps=1e-8)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda e: 0.98 ** e)
+    start, best = 1, -1.0
+    last = os.path.join(a.out, "last.pt")
+    if a.resume and os.path.exists(last):
+        ck = torch.load(last, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        sched.load_state_dict(ck["scheduler"])
+        start, best = ck["epoch"] + 1, ck["best"]
+        torch.set_rng_state(ck["rng"])
+        print(f"resumed after epoch {ck['epoch']} (best completion IoU {best:.4f})", file=sys.stderr)
+    command = " ".join([os.path.basename(sys.executable), "-m", "lbscnet.train"] + (argv or sys.argv[1:]))
+    for epoch in range(start, a.epochs + 1):
+        model.train()
+        t0, run = time.time(), 0.0
+        for i, batch in enumerate(loader, start=1):
+            loss, parts = losses(model, batch, w_sc, w_ss)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            run = loss.item() if i == 1 else 0.9 * run + 0.1 * loss.item()
+            progress(epoch, i, len(loader), run, t0)
+        sched.step()
+        sys.stderr.write("\n")
+        scores = evaluate(model, val_loader, cfg.num_classes)
+        record = {"epoch": epoch, "loss": run, "lr": opt.param_groups[0]["lr"], "seconds": time.time() - t0,
+                  "val_completion_iou": scores["completion_iou"], "val_miou": scores["miou"],
+                  "val_precision": scores["precision"], "val_recall": scores["recall"]}
+        with open(os.path.join(a.out, "log.jsonl"), "a") as f:
+            f.write(json.dumps(record) + "\n")
+        print(json.dumps(record), file=sys.stderr)
+        improved = scores["completion_iou"] > best
+        if improved:
+            best = scores["completion_iou"]
+            torch.save({"model": model.state_dict(), "epoch": epoch, "scores": scores, "config": cfg.name}, os.path.join(a.out, "best.pt"))
+            provenance = json.dumps({"command": command, "commit": git_commit(), "epoch": epoch,
+                                     "data": os.path.abspath(a.data), "val_completion_iou": scores["completion_iou"],
+                                     "val_miou": scores["miou"], "sem_base": cfg.sem_base, "seed": a.seed})
+            export_model(model.eval(), os.path.join(a.out, "best.hnw"), provenance)
+            model.train()
+        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                    "epoch": epoch, "best": best, "rng": torch.get_rng_state()}, last)
+    print(f"best validation completion IoU {best:.4f}; weights {os.path.join(a.out, 'best.hnw')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
