@@ -8,36 +8,15 @@
 #include <sstream>
 
 #include "henav/core/error.hpp"
+#include "svg_text.hpp"
 
 namespace henav::sim {
 
 namespace {
 
-std::string hex(Rgb c) {
-  char buf[8];
-  std::snprintf(buf, sizeof buf, "#%02x%02x%02x", c.r, c.g, c.b);
-  return buf;
-}
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.2f", v);
-  return buf;
-}
-
-std::string escape(const std::string& s) {
-  std::string out;
-  for (char ch : s) {
-    switch (ch) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += ch;
-    }
-  }
-  return out;
-}
+using svg_text::escape;
+using svg_text::hex;
+using svg_text::num;
 
 // Maps world (horizontal, vertical) coordinates of one view to picture pixels.
 struct View {

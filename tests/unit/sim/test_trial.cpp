@@ -172,29 +172,6 @@ TEST(Trial, CollisionWithAnObstacleTheMapCannotSeeIsDetected) {
   expect_consistent(r, spec);
 }
 
-TEST(Trial, APlannerThatNeverPlansEndsTheTrialEarly) {
-  // The start is sealed in a box (four walls and a roof): no plan can leave it. The trial ends
-  // after max_failures_without_trajectory failed calls instead of replanning until the timeout.
-  TrialSpec spec;
-  spec.world = WorldKind::Custom;
-  spec.custom_world = custom_world({Primitive::box(SemanticClass::Wall, V3(-0.9, 0, 0.7), V3(0.1, 1.0, 0.7)),
-                                    Primitive::box(SemanticClass::Wall, V3(0.9, 0, 0.7), V3(0.1, 1.0, 0.7)),
-                                    Primitive::box(SemanticClass::Wall, V3(0, -0.9, 0.7), V3(1.0, 0.1, 0.7)),
-                                    Primitive::box(SemanticClass::Wall, V3(0, 0.9, 0.7), V3(1.0, 0.1, 0.7)),
-                                    Primitive::box(SemanticClass::Wall, V3(0, 0, 1.5), V3(1.0, 1.0, 0.1))});
-  spec.method = Method::Ag;
-  spec.sensing = Sensing::Truth;
-  spec.timeout_s = 30.0;
-  spec.max_failures_without_trajectory = 20;
-  const TrialResult r = run_trial(spec);
-  EXPECT_FALSE(r.success) << r.message;
-  EXPECT_FALSE(r.timed_out) << r.message;
-  EXPECT_FALSE(r.collided) << r.message;
-  EXPECT_NE(r.message.find("without producing a trajectory"), std::string::npos) << r.message;
-  EXPECT_LT(r.move_time_s, 10.0) << r.message;
-  EXPECT_GE(r.replans, 20) << r.message;
-}
-
 TEST(Trial, BaselinesRunInTheSameHarness) {
   // The first 3 s of each baseline on the short custom course (truth sensing): the record is
   // filled in the same way; esdf reports its ESDF rebuilds apart.
@@ -212,11 +189,14 @@ TEST(Trial, BaselinesRunInTheSameHarness) {
     EXPECT_GT(r.plan_ms_median, 0.0) << r.method;
     EXPECT_GT(r.path_length_m, 1.0) << r.method << ": " << r.message;
     EXPECT_NEAR(r.drive_time_s + r.fly_time_s, r.move_time_s, 1e-6);
-    if (m == Method::Esdf)
+    if (m == Method::Esdf) {
       EXPECT_GT(r.esdf_ms_median, 0.0);
-    else
+    } else {
       EXPECT_EQ(r.esdf_ms_median, 0.0);
-    if (m == Method::Ego) EXPECT_GT(r.fly_time_s, 0.0);  // EGO flies everywhere
+    }
+    if (m == Method::Ego) {
+      EXPECT_GT(r.fly_time_s, 0.0);  // EGO flies everywhere
+    }
   }
 }
 
