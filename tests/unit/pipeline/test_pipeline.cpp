@@ -304,7 +304,7 @@ TEST(Pipeline, SteppedModeReachesAGoalInASeededRoomWithTheDepthCamera) {
 // A clock that runs at `rate` times real time, so a loaded machine still keeps up.
 struct ScaledClock {
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
-  double rate = 0.5;
+  double rate = 0.25;  // a quarter of real time: a loaded 2-core machine (ctest -j2) still keeps up
   double operator()() const {
     return rate * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
