@@ -150,7 +150,9 @@ TEST(HybridAStar, LazyCollisionCheckFindsTheEagerPath) {
     HybridAStarParams eager_p;
     eager_p.lazy_collision_check = false;
     HybridAStar lazy, eager(eager_p);
-    const Termination limit = Termination::after(5000.0);
+    // No deadline: a wall-clock limit makes the comparison depend on the machine (the eager
+    // search ran past 5 s under ASan on a loaded machine); the node pool still bounds it.
+    const Termination limit = Termination::never();
     const SearchResult a = lazy.search(pb, limit), b = eager.search(pb, limit);
     ASSERT_EQ(a.status, b.status) << a.message << " / " << b.message;
     if (!has_path(a.status)) continue;
