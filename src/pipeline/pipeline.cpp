@@ -167,6 +167,19 @@ struct Pipeline::Impl {
   std::thread perception_thread, control_thread;
   std::atomic<bool> running{false};
 
+  // Queues one input for perception, dropping the oldest beyond max_queued_inputs.
+  void enqueue(SensorInput&& in) {
+    {
+      std::lock_guard<std::mutex> lk(in_m);
+      ++inputs_received;
+      queue.push_back(std::move(in));
+      while (queue.size() > opt.max_queued_inputs) {
+        queue.pop_front();
+        ++inputs_dropped;
+      }
+    }
+    in_cv.notify_one();
+  }
   void process(SensorInput& in);
   void process_guarded(SensorInput& in);
   bool update(double now, plan::ReplanStep* out);
@@ -392,17 +405,7 @@ void Pipeline::add_depth_image(const DepthImage& depth, const CameraIntrinsics& 
   in.intrinsics = intrinsics;
   in.camera_to_world = camera_to_world;
   in.stamp = stamp;
-  Impl& I = *impl_;
-  {
-    std::lock_guard<std::mutex> lk(I.in_m);
-    ++I.inputs_received;
-    I.queue.push_back(std::move(in));
-    while (I.queue.size() > I.opt.max_queued_inputs) {
-      I.queue.pop_front();
-      ++I.inputs_dropped;
-    }
-  }
-  I.in_cv.notify_one();
+  impl_->enqueue(std::move(in));
 }
 
 void Pipeline::add_point_cloud(const std::vector<Eigen::Vector3d>& world_points, const Eigen::Vector3d& sensor_origin,
@@ -417,17 +420,7 @@ void Pipeline::add_point_cloud(const std::vector<Eigen::Vector3d>& world_points,
   in.points = world_points;
   in.origin = sensor_origin;
   in.stamp = stamp;
-  Impl& I = *impl_;
-  {
-    std::lock_guard<std::mutex> lk(I.in_m);
-    ++I.inputs_received;
-    I.queue.push_back(std::move(in));
-    while (I.queue.size() > I.opt.max_queued_inputs) {
-      I.queue.pop_front();
-      ++I.inputs_dropped;
-    }
-  }
-  I.in_cv.notify_one();
+  impl_->enqueue(std::move(in));
 }
 
 void Pipeline::set_odometry(const plan::State& odometry, double stamp) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "henav/core/error.hpp"
+#include "path_fit.hpp"
 #include "henav/plan/detail/body_clearance.hpp"
 
 namespace henav::plan {
@@ -20,67 +21,12 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// The front-end path at time t (clamped), from its analytic segments.
-PathSample eval_path(const SearchResult& r, double t) {
-  const std::vector<PathSegment>& segs = r.segments;
-  std::size_t i = 0;
-  while (i + 1 < segs.size() && t >= segs[i + 1].t0) ++i;
-  return segs[i].evaluate(t - segs[i].t0);
-}
+using detail::hold_floor;
+using Fit = detail::PathFit;
 
-// The floor is a hard limit: ground control points sit at ground_z and no control point goes
-// below it, so (convex hull) no point of the B-spline does. The map's floor is not inflated and
-// the body check shrinks the body by 1 mm, so a take-off/landing span dipping a fraction of a
-// millimetre below ground_z would pass the map check yet touch the true floor.
-void hold_floor(Eigen::MatrixXd& q, const std::vector<Mode>& modes, double ground_z) {
-  for (int i = 0; i < q.cols(); ++i) {
-    const bool ground = static_cast<std::size_t>(i) < modes.size() && modes[static_cast<std::size_t>(i)] == Mode::Ground;
-    q(2, i) = ground ? ground_z : std::max(q(2, i), ground_z);
-  }
-}
-
-struct Fit {
-  Eigen::MatrixXd q;
-  double ts = 0.0;
-  std::vector<Mode> modes;
-  BoundaryDerivatives bd;
-};
-
-// Uniform samples of the path at ts' = T / n <= ts_max (n >= min_samples - 1), least-squares
-// cubic through them with the path's boundary derivatives; control point i takes the mode of
-// sample i - 1, ground points at ground_z.
+// Control point i takes the mode of sample i - 1; at least min_samples samples (EGO: 7).
 Fit fit_path(const SearchResult& r, double ts_max, int min_samples, double ground_z) {
-  Fit f;
-  const double T = r.duration();
-  const int n = std::max(std::max(1, min_samples - 1), static_cast<int>(std::ceil(T / ts_max - 1e-9)));
-  f.ts = T / n;
-  std::vector<Eigen::Vector3d> pts;
-  std::vector<Mode> sample_modes;
-  pts.reserve(static_cast<std::size_t>(n) + 1);
-  for (int k = 0; k <= n; ++k) {
-    const PathSample s = eval_path(r, k == n ? T : k * f.ts);
-    // The end is the last node's mode (a landing segment is flown but ends on the ground).
-    const Mode mode = k == n && !r.path.empty() ? r.path.back().mode : s.mode;
-    pts.push_back(s.p);
-    if (k == n && mode == Mode::Ground) pts.back().z() = ground_z;
-    sample_modes.push_back(mode);
-  }
-  const PathSample s0 = eval_path(r, 0.0), s1 = eval_path(r, T);
-  BoundaryDerivatives bd;
-  bd.start_vel = s0.v;
-  bd.start_acc = s0.a;
-  bd.end_vel = s1.v;
-  bd.end_acc = s1.a;
-  f.q = UniformBspline::parameterize_to_bspline(f.ts, pts, bd);
-  f.bd = bd;
-  const int cps = static_cast<int>(f.q.cols());
-  f.modes.resize(static_cast<std::size_t>(cps));
-  for (int i = 0; i < cps; ++i) {
-    const Mode m = sample_modes[static_cast<std::size_t>(std::clamp(i - 1, 0, n))];
-    f.modes[static_cast<std::size_t>(i)] = m;
-  }
-  hold_floor(f.q, f.modes, ground_z);
-  return f;
+  return detail::fit_front_end_path(r, ts_max, std::max(1, min_samples - 1), ground_z, detail::SnapGround::EndOnly);
 }
 
 // The fallback re-fits the front-end path at ts' / div, div = 1..kMaxFitDivisions: denser knots

@@ -215,13 +215,6 @@ bool CspaceMap::ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& 
   return false;
 }
 
-void hold_floor(Eigen::MatrixXd& q, const std::vector<Mode>& modes, double ground_z) {
-  for (Eigen::Index i = 0; i < q.cols(); ++i) {
-    const bool ground = static_cast<std::size_t>(i) < modes.size() && modes[static_cast<std::size_t>(i)] == Mode::Ground;
-    q(2, i) = ground ? ground_z : std::max(q(2, i), ground_z);
-  }
-}
-
 std::vector<Mode> classify_modes(const Eigen::MatrixXd& q, const GroundJudge& judge) {
   std::vector<Mode> m(static_cast<std::size_t>(q.cols()));
   Mode prev = q.cols() > 0 ? judge.classify(q(2, 0)) : Mode::Ground;

@@ -15,6 +15,7 @@
 #include "henav/plan/bspline.hpp"
 #include "henav/plan/problem.hpp"
 #include "henav/plan/trajectory.hpp"
+#include "path_fit.hpp"
 
 namespace henav::plan::baseline_detail {
 
@@ -54,8 +55,7 @@ class CspaceMap final : public map::OccupancyQuery {
   double relax_r_ = -1.0, relax_yaw_ = 0.0;
 };
 
-// Ground control points at ground_z; no control point below it (the floor is exact).
-void hold_floor(Eigen::MatrixXd& q, const std::vector<Mode>& modes, double ground_z);
+using detail::hold_floor;  // path_fit.hpp
 // GroundJudge with its hysteresis in control-point order, starting from `first`'s label.
 std::vector<Mode> classify_modes(const Eigen::MatrixXd& q, const GroundJudge& judge);
 

@@ -24,47 +24,12 @@ namespace {
 
 using namespace baseline_detail;
 
-PathSample eval_path(const SearchResult& r, double t) {
-  const std::vector<PathSegment>& segs = r.segments;
-  std::size_t i = 0;
-  while (i + 1 < segs.size() && t >= segs[i + 1].t0) ++i;
-  return segs[i].evaluate(t - segs[i].t0);
-}
-
-struct SampledFit {
-  Eigen::MatrixXd q;
-  double ts = 0.0;
-  std::vector<Mode> modes;
-  BoundaryDerivatives bd;
-};
+using SampledFit = detail::PathFit;
 
 // FP getSamples / TABV getHybridSamples: n = max(min_segments, ceil(T / ts)) equal steps, ground
 // samples on the floor, control point i takes the mode of sample i - 1.
 SampledFit fit_search(const SearchResult& r, double ts_max, int min_segments, double ground_z) {
-  SampledFit f;
-  const double T = r.duration();
-  const int n = std::max(min_segments, static_cast<int>(std::ceil(T / ts_max - 1e-9)));
-  f.ts = T / n;
-  std::vector<Eigen::Vector3d> pts;
-  std::vector<Mode> sm;
-  for (int k = 0; k <= n; ++k) {
-    const PathSample s = eval_path(r, k == n ? T : k * f.ts);
-    const Mode mode = k == n && !r.path.empty() ? r.path.back().mode : s.mode;
-    pts.push_back(s.p);
-    if (mode == Mode::Ground) pts.back().z() = ground_z;
-    sm.push_back(mode);
-  }
-  const PathSample s0 = eval_path(r, 0.0), s1 = eval_path(r, T);
-  f.bd.start_vel = s0.v;
-  f.bd.start_acc = s0.a;
-  f.bd.end_vel = s1.v;
-  f.bd.end_acc = s1.a;
-  f.q = UniformBspline::parameterize_to_bspline(f.ts, pts, f.bd);
-  f.modes.resize(static_cast<std::size_t>(f.q.cols()));
-  for (Eigen::Index i = 0; i < f.q.cols(); ++i)
-    f.modes[static_cast<std::size_t>(i)] = sm[static_cast<std::size_t>(std::clamp<Eigen::Index>(i - 1, 0, n))];
-  hold_floor(f.q, f.modes, ground_z);
-  return f;
+  return detail::fit_front_end_path(r, ts_max, min_segments, ground_z, detail::SnapGround::EverySample);
 }
 
 class EsdfPlanner final : public LocalPlanner {

@@ -198,6 +198,12 @@ Eigen::Vector3d PathSegment::position(double tl) const {
   return Eigen::Vector3d(p0.x() + c0 * ix - s0 * iy, p0.y() + s0 * ix + c0 * iy, p0.z());
 }
 
+PathSample SearchResult::at(double t) const {
+  std::size_t i = 0;
+  while (i + 1 < segments.size() && t >= segments[i + 1].t0) ++i;
+  return segments[i].evaluate(t - segments[i].t0);
+}
+
 std::vector<PathSample> SearchResult::sample(double dt) const {
   if (!(dt > 0.0) || segments.empty()) return path;
   std::vector<PathSample> out;

@@ -166,6 +166,8 @@ struct HENAV_API SearchResult {
   double duration() const { return segments.empty() ? 0.0 : segments.back().t0 + segments.back().duration; }
   // Samples every dt seconds from 0, plus the exact end. dt <= 0 or NaN gives the node states.
   std::vector<PathSample> sample(double dt) const;
+  // The state at t from the analytic segments (t clamped to the path). Needs segments.
+  PathSample at(double t) const;
 };
 
 class HENAV_API HybridAStar {
