@@ -11,7 +11,7 @@ RUN_DIR/best.hnw (what the C++ engine loads), RUN_DIR/log.jsonl (one line per ep
 Losses (spec §4): main = 3 x [weighted CE + Lovasz-softmax] on the 1:1 logits; semantic branch:
 CE (weights w_ss) + Lovasz on the per-voxel majority of point labels at scales 2, 4, 8 (train
 ids c -> c - 1, empty ignored); completion branch: CE + Lovasz on binary occupancy at 1/2,
-1/4, 1/8; all summed. Class weights: w_c = 1 / ln(n_c + 0.001) with n_c the class's valid voxel
+1/4, 1/8; all summed. Class weights: w_c = 1 / ln(n_c + 1.001) with n_c the class's valid voxel
 count over (a sample of) the training split. Adam lr 1e-3, lr_e = 1e-3 * 0.98^(e - 1).
 """
 
