@@ -64,8 +64,10 @@ struct HybridAStarParams {
   bool use_time_dimension = false; // also hash by time index (FP dynamic mode)
   double time_resolution = 0.8;    // s (FP)
   // Heuristic = lambda_heu * (1 + tie_breaker) * OBVP cost: FP's formula, so the effective weight
-  // is ~2 * lambda_heu (10 with FP's 5.0, 6 with TABV's 3.0): strongly greedy, not admissible.
-  double lambda_heu = 5.0;         // (FP)
+  // is ~2 * lambda_heu (4 here; 10 with FP's 5.0, 6 with TABV's 3.0): greedy, not admissible.
+  // FP's 5.0 drowns the accumulated energy in g and the search flies wherever flight closes
+  // distance fastest (docs/plan-frontend.md, Heuristic, has the measurement).
+  double lambda_heu = 2.0;         // (ours, measured; FP 5.0)
   double tie_breaker = 1.0001;     // (FP)
   double w_time = 10.0;            // time weight rho (FP)
   double horizon = 7.5;            // m; stop at this distance from the start when the goal is farther (HE)

@@ -149,6 +149,26 @@ TEST(AgPlanner, DrivesAroundAShortWallAndFliesOverAFullWidthOne) {
   EXPECT_EQ(rf.trajectory.energy_breakdown(e).takeoffs, 1);
 }
 
+TEST(AgPlanner, DrivesAroundAWideWallWhenTheDetourCostsLessThanAnyFlight) {
+  // A 6 m wide, 1 m high wall across the straight line, a free lane either side: driving round it
+  // (about 9 m) costs far less energy than the cheapest conceivable flight over it. FP's
+  // heuristic weight (lambda_heu 5) flew here (5.7 kJ); the default must drive.
+  const Aabb region{V3(-1.0, -6.0, 0.0), V3(7.0, 6.0, 2.6)};
+  const sim::World world = test::box_world({{V3(3.0, -3.0, 0.0), V3(3.3, 3.0, 1.0)}}, region);
+  const auto grid = test::grid_from_world(world, region);
+  AgPlanner planner;
+  const PlanningProblem p = problem_for(*grid, V3(0, 0, 0.1), V3(6, 0, 0.1));
+  const PlanResult r = planner.plan(p);
+  test::TrajReport rep;
+  expect_valid(r, world, p, &rep);
+  EXPECT_EQ(r.trajectory.mode_switches(), 0);
+  EXPECT_LE(rep.max_z, 0.1 + 1e-9);
+  // Cheapest flight over: take off, 6 m straight at max_vel, land.
+  const EnergyModel e;
+  const double flight_lower_bound = e.takeoff_energy_j + e.landing_energy_j + e.fly_power_w * 6.0 / p.limits.max_vel;
+  EXPECT_LT(r.trajectory.energy(e), flight_lower_bound);
+}
+
 TEST(AgPlanner, FrontEndOnlyReturnsTheFittedPath) {
   const sim::World world = test::box_world({{V3(3.0, -0.6, 0.0), V3(3.3, 0.6, 1.0)}}, kRegion);
   const auto grid = test::grid_from_world(world, kRegion);

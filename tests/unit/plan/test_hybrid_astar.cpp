@@ -78,7 +78,7 @@ TEST(HybridAStar, ParamsValidate) {
   EXPECT_TRUE(p.validate().is_ok());
   EXPECT_EQ(p.accel_samples, 5);
   EXPECT_DOUBLE_EQ(p.max_tau, 0.6);
-  EXPECT_DOUBLE_EQ(p.lambda_heu, 5.0);
+  EXPECT_DOUBLE_EQ(p.lambda_heu, 2.0);
   EXPECT_DOUBLE_EQ(p.w_time, 10.0);
   EXPECT_EQ(p.pool_size, 100000u);
   p.max_tau = 0.0;
