@@ -49,6 +49,44 @@ const ReplannerParams& checked(const ReplannerParams& p) {
 }
 }  // namespace
 
+// The map with the cells around a blocked start cleared (ours). When the body at the robot's
+// own position overlaps the inflated map (a cell seen close by, inflated onto it), every planner
+// answers StartInCollision and the robot would hover there until the timeout. The robot is at
+// that position, so planning and the safety check treat the box around it as free until the
+// robot has left it; outside the box the map is unchanged.
+class EscapeMap final : public map::OccupancyQuery {
+ public:
+  EscapeMap(const map::OccupancyQuery& m, const Aabb& box) : m_(m), box_(box) {}
+  double resolution() const override { return m_.resolution(); }
+  Aabb bounds() const override { return m_.bounds(); }
+  map::CellState state(const Eigen::Vector3d& p, map::Predictions pr = map::Predictions::Include) const override {
+    const map::CellState s = m_.state(p, pr);
+    return s == map::CellState::Occupied && box_.contains(p) ? map::CellState::Free : s;
+  }
+  bool is_occupied_inflated(const Eigen::Vector3d& p, map::Predictions pr = map::Predictions::Include) const override {
+    return !box_.contains(p) && m_.is_occupied_inflated(p, pr);
+  }
+  bool ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to, bool inflated,
+                   map::Predictions pr = map::Predictions::Include, Eigen::Vector3d* hit = nullptr) const override {
+    // Quarter-cell steps, skipping the box (rays are short: the optimiser's and the targets').
+    const double len = (to - from).norm();
+    const int n = std::max(1, static_cast<int>(std::ceil(len / (0.25 * resolution()))));
+    for (int i = 0; i <= n; ++i) {
+      const Eigen::Vector3d q = from + (to - from) * (static_cast<double>(i) / n);
+      if (box_.contains(q)) continue;
+      if (inflated ? m_.is_occupied_inflated(q, pr) : m_.state(q, pr) == map::CellState::Occupied) {
+        if (hit) *hit = q;
+        return true;
+      }
+    }
+    return false;
+  }
+
+ private:
+  const map::OccupancyQuery& m_;
+  Aabb box_;
+};
+
 struct Replanner::Impl {
   Impl(const ReplannerParams& p, std::unique_ptr<LocalPlanner> pl)
       : params(p), planner(pl ? std::move(pl) : std::make_unique<AgPlanner>(p.planner)), rng(p.seed) {}
@@ -160,7 +198,28 @@ struct Replanner::Impl {
     return out;
   }
 
+  // See EscapeMap: the box the body at p covers in the front end's check, plus one cell for the
+  // inflation's rounding; never below the floor (the floor stays solid).
+  std::optional<Aabb> escape;
+  Aabb escape_box(const Eigen::Vector3d& p) const {
+    const double res = params.planner.front_end.resolution;
+    const Eigen::Vector3d half =
+        detail::body_reach(params.body, params.planner.front_end.body_margin) + Eigen::Vector3d::Constant(res);
+    Aabb b{p - half, p + half};
+    b.min.z() = std::max(b.min.z(), params.planner.front_end.floor_height + 1e-6);
+    return b;
+  }
+
   PlanResult plan_once(const State& start, const Goal& target, const map::OccupancyQuery& m, double now) {
+    if (escape) return plan_once_on(start, target, EscapeMap(m, *escape), now);
+    PlanResult r = plan_once_on(start, target, m, now);
+    if (r.status != PlanStatus::StartInCollision) return r;
+    escape = escape_box(start.p);
+    ++stats.escapes;
+    return plan_once_on(start, target, EscapeMap(m, *escape), now);
+  }
+
+  PlanResult plan_once_on(const State& start, const Goal& target, const map::OccupancyQuery& m, double now) {
     PlanningProblem pb;
     pb.start = start;
     pb.goal = target;
@@ -268,6 +327,7 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
     return step;
   }
   I.last_odom = odom;
+  if (I.escape && !I.escape->contains(odom.p)) I.escape.reset();  // left the escape box
   if (I.state == ReplanState::Init) I.state = ReplanState::WaitTarget;
   if (I.goal_is_new && I.goal) {
     I.goal_is_new = false;
@@ -335,15 +395,18 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
   // periodic check (a wall that just appeared) is handled in the update that first sees it.
   if ((I.state == ReplanState::ExecTraj || I.state == ReplanState::ReplanTraj) && I.has_traj && !step.replanned) {
     const int k = I.params.planner.front_end.map_inflation_cells;
+    const std::optional<EscapeMap> escaped = I.escape ? std::optional<EscapeMap>(std::in_place, map, *I.escape)
+                                                      : std::nullopt;
+    const map::OccupancyQuery& checked = escaped ? static_cast<const map::OccupancyQuery&>(*escaped) : map;
     CollisionReport c;
     if (now - I.last_safety >= I.params.safety_period) {
       I.last_safety = now;
-      c = I.traj.check_collision(map, I.params.body, 0.01, now, k);
+      c = I.traj.check_collision(checked, I.params.body, 0.01, now, k);
     } else {
       const double t_end = std::min(I.traj.end_time(), now + I.params.emergency_time);
       for (double t = now; c.collision_free; t = std::min(t + 0.01, t_end)) {
         const Setpoint sp = I.traj.sample(t);
-        if (body_collides(map, I.params.body, sp.p, sp.yaw, k)) {
+        if (body_collides(checked, I.params.body, sp.p, sp.yaw, k)) {
           c.collision_free = false;
           c.first_collision_t = t;
           c.first_collision_p = sp.p;

@@ -25,6 +25,10 @@
 //  * EmergencyStop: the stop trajectory at the odometry position (once); when |v_odom| <
 //    stop_speed (0.1 m/s) -> GenNewTraj.
 // A local target inside an obstacle is moved back along the guide line until the body fits.
+// Escape (ours): when a plan is refused with StartInCollision (the inflated map covers the body
+// at the robot's own position, e.g. a cell just seen beside it), the box the body covers there is
+// treated as free for planning and for the safety check until the robot has left it; without
+// this every planner refuses and the robot hovers in place until the trial's timeout.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -81,6 +85,7 @@ struct ReplannerStats {
   int failures = 0;
   int emergency_stops = 0;
   int safety_triggers = 0;
+  int escapes = 0;           // plans from a start the inflated map covered (planned with that box cleared)
 };
 
 class HENAV_API Replanner {

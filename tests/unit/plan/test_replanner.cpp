@@ -6,6 +6,7 @@
 
 #include "agp_test_util.hpp"
 #include "henav/core/error.hpp"
+#include "henav/plan/ag_planner.hpp"
 #include "henav/plan/replanner.hpp"
 
 namespace henav::plan {
@@ -81,6 +82,45 @@ TEST(Replanner, ReachesTheGoalAcrossTheRoomWithPerfectTracking) {
   EXPECT_GE(rp.stats().new_trajectories, 1);
   EXPECT_GE(rp.stats().replans, 1);  // distance-triggered replans
   EXPECT_EQ(replans_seen, rp.stats().new_trajectories + rp.stats().replans);
+  EXPECT_EQ(rp.stats().emergency_stops, 0);
+}
+
+TEST(Replanner, EscapesAStartTheInflatedMapCovers) {
+  // A thin post 0.1 m beside the body: the true body is clear, but the inflated map covers the
+  // body at the start, so every planner answers StartInCollision there.
+  const Aabb region{V3(-1.0, -2.0, 0.0), V3(5.0, 2.0, 2.6)};
+  const sim::World world = test::box_world({{V3(0.0, 0.30, 0.0), V3(0.1, 0.40, 1.0)}}, region);
+  const auto grid = test::grid_from_world(world, region);
+  const V3 start(0.0, 0.0, 0.1), goal(4.0, 0.0, 0.1);
+  const RobotBody body;
+  ASSERT_FALSE(world.collides(body, Pose::from_xyz_yaw(start, 0.0)));
+  {
+    PlanningProblem p;
+    p.start.p = start;
+    p.start.yaw = 0.0;
+    p.goal.p = goal;
+    p.map = grid.get();
+    AgPlanner direct;
+    ASSERT_EQ(direct.plan(p).status, PlanStatus::StartInCollision);  // the premise
+  }
+  Replanner rp;
+  Goal g;
+  g.p = goal;
+  ASSERT_TRUE(rp.set_goal(g).is_ok());
+  State odom;
+  odom.p = start;
+  odom.yaw = 0.0;
+  bool collided = false;
+  double t = 0.0;
+  for (; t < 20.0 && !rp.goal_reached(); t += 0.02) {
+    rp.update(t, odom, *grid);
+    const Setpoint sp = rp.setpoint(t + 0.02);
+    if (!collided && world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
+    odom = odom_of(sp);
+  }
+  EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state());
+  EXPECT_FALSE(collided);
+  EXPECT_GE(rp.stats().escapes, 1);
   EXPECT_EQ(rp.stats().emergency_stops, 0);
 }
 
