@@ -96,6 +96,8 @@ Status AstarPlannerParams::validate() const {
   if (!finite_nonneg(margin)) return Status::failure("AstarPlannerParams.margin must be finite and >= 0");
   if (max_nodes < 8) return Status::failure("AstarPlannerParams.max_nodes must be >= 8");
   if (!finite_nonneg(max_search_ms)) return Status::failure("AstarPlannerParams.max_search_ms must be finite and >= 0");
+  if (!(finite_nonneg(clearance) && finite_nonneg(corner_speed_change)))
+    return Status::failure("AstarPlannerParams.clearance and corner_speed_change must be finite and >= 0");
   if (!(finite_pos(cruise_speed) && cruise_speed <= 1.0))
     return Status::failure("AstarPlannerParams.cruise_speed must be in (0, 1]");
   if (!(finite_pos(accel) && accel <= 1.0)) return Status::failure("AstarPlannerParams.accel must be in (0, 1]");
@@ -179,7 +181,12 @@ RobotBody grown_body(const RobotBody& b, double margin) {
 RobotBody footprint_box(const RobotBody& b, double margin) {
   RobotBody g;
   g.shape = RobotBody::Shape::Box;
-  const double r = b.footprint_radius() + margin;
+  // The footprint radius of the GROWN body: a box grown by `margin` on every side reaches
+  // |(hx + margin, hy + margin)| at 45 deg, more than footprint_radius() + margin (by up to
+  // margin (sqrt 2 - 1)), and the final check (body_collides with the grown body at the
+  // trajectory's yaw) sees that reach. The same rule as detail::body_reach.
+  const double r = b.shape == RobotBody::Shape::Box ? (0.5 * b.box_size.head<2>() + Eigen::Vector2d::Constant(margin)).norm()
+                                                    : b.cylinder_radius + margin;
   // + 2 mm: body_collides shrinks the box by 1 mm.
   g.box_size = Eigen::Vector3d(2.0 * r + 2e-3, 2.0 * r + 2e-3, 2.0 * (b.half_height() + margin) + 2e-3);
   return g;
@@ -226,8 +233,10 @@ std::vector<Mode> classify_modes(const Eigen::MatrixXd& q, const GroundJudge& ju
 }
 
 bool trajectory_usable(const Trajectory& tr, const map::OccupancyQuery& m, const RobotBody& body, const RobotLimits& limits,
-                       double tolerance, double dt, int map_inflation_cells, double fraction, std::string* why) {
+                       double tolerance, double dt, int map_inflation_cells, double fraction, std::string* why,
+                       bool* over_limits) {
   const FeasibilityReport f = tr.check_feasibility(limits, tolerance);
+  if (over_limits) *over_limits = !f.feasible;
   if (!f.feasible) {
     std::ostringstream s;
     s << "exceeds the limits (max |v| " << f.max_vel << ", max |a| " << f.max_acc << ")";
@@ -296,7 +305,8 @@ SegProfile make_profile(double va, double vb, double vc, double a, double L) {
 }  // namespace
 
 PolylineFit fit_polyline(const std::vector<Eigen::Vector3d>& poly_in, const Eigen::Vector3d& v0, const Eigen::Vector3d& a0,
-                         double v_cruise, double accel, double ts_max, int min_samples) {
+                         double v_cruise, double accel, double ts_max, int min_samples,
+                         const PolylineProfileOptions& options) {
   // Drop repeated points.
   std::vector<Eigen::Vector3d> poly;
   for (const Eigen::Vector3d& p : poly_in)
@@ -315,6 +325,11 @@ PolylineFit fit_polyline(const std::vector<Eigen::Vector3d>& poly_in, const Eige
   for (std::size_t i = 1; i + 1 < m; ++i) {
     const Eigen::Vector3d u = (poly[i] - poly[i - 1]).normalized(), w = (poly[i + 1] - poly[i]).normalized();
     const double th = std::acos(std::clamp(u.dot(w), -1.0, 1.0));
+    if (options.corner_dv > 0.0) {
+      const double turn = 2.0 * std::sin(0.5 * th);  // |w - u|: speed change per unit speed
+      vv[i] = turn > 1e-12 ? std::min(v_cruise, options.corner_dv / turn) : v_cruise;
+      continue;
+    }
     const double f = std::clamp(1.0 - 0.8 * th / (0.5 * 3.14159265358979323846), 0.2, 1.0);
     vv[i] = v_cruise * f;
   }
@@ -333,14 +348,28 @@ PolylineFit fit_polyline(const std::vector<Eigen::Vector3d>& poly_in, const Eige
     segs[i] = make_profile(vv[i], vv[i + 1], std::max(v_cruise, vv[i]), a, len[i]);
     t0[i + 1] = t0[i] + segs[i].duration();
   }
-  const double T = t0[m - 1];
+  const double T_path = t0[m - 1];
+  // The start velocity's part that the first segment's profile does not carry.
+  Eigen::Vector3d rest = Eigen::Vector3d::Zero();
+  double T_rest = 0.0;
+  if (options.absorb_start_velocity) {
+    rest = v0 - vv[0] * dir0;
+    if (rest.norm() > 1e-6 && accel > 0.0) T_rest = 4.0 * rest.norm() / accel;
+    else rest.setZero();
+  }
+  const double T = std::max(T_path, T_rest);
   auto at_time = [&](double t) -> Eigen::Vector3d {
+    Eigen::Vector3d off = Eigen::Vector3d::Zero();
+    if (t > 0.0 && t < T_rest) {
+      const double u = 1.0 - t / T_rest;
+      off = rest * (t * u * u);
+    }
     if (t <= 0.0) return poly.front();
-    if (t >= T) return poly.back();
+    if (t >= T_path) return poly.back() + off;
     std::size_t i = static_cast<std::size_t>(std::upper_bound(t0.begin(), t0.end(), t) - t0.begin()) - 1;
     i = std::min(i, m - 2);
     const double s = segs[i].s_at(t - t0[i]);
-    return poly[i] + (poly[i + 1] - poly[i]) * (len[i] > 0.0 ? s / len[i] : 0.0);
+    return poly[i] + (poly[i + 1] - poly[i]) * (len[i] > 0.0 ? s / len[i] : 0.0) + off;
   };
   PolylineFit f;
   f.duration = T;

@@ -26,7 +26,8 @@ inline double ms_since(Clock::time_point t0) {
 
 // The body grown by `margin` on every side (the final check's body, as AgPlanner's).
 RobotBody grown_body(const RobotBody& b, double margin);
-// A box holding the body at ANY yaw: the footprint circle's square, both grown by margin.
+// A box holding the body grown by margin at ANY yaw: the square of the grown footprint circle
+// (radius |(hx + margin, hy + margin)| for a box body), half height + margin vertically.
 RobotBody footprint_box(const RobotBody& b, double margin);
 
 // Configuration-space view of a map: a point is "occupied inflated" when the footprint box at
@@ -62,8 +63,10 @@ std::vector<Mode> classify_modes(const Eigen::MatrixXd& q, const GroundJudge& ju
 // The final check every baseline applies: feasibility within limits * (1 + tolerance), then the
 // body (grown) against `m` every dt over the first `fraction` of the duration (1: whole, plus the
 // end). Returns true when usable, else false and a reason.
+// `over_limits` (optional) tells which of the two failed.
 bool trajectory_usable(const Trajectory& tr, const map::OccupancyQuery& m, const RobotBody& body, const RobotLimits& limits,
-                       double tolerance, double dt, int map_inflation_cells, double fraction, std::string* why);
+                       double tolerance, double dt, int map_inflation_cells, double fraction, std::string* why,
+                       bool* over_limits = nullptr);
 
 struct PolylineFit {
   Eigen::MatrixXd q;  // 3 x N control points
@@ -76,8 +79,22 @@ struct PolylineFit {
 // start speed along the first segment, at most v_cruise, accelerations +-accel, to rest at the
 // end), samples it at ts = T / n <= ts_max (n >= min_samples - 1) and fits a uniform cubic with
 // start velocity/acceleration v0 / a0 and zero end derivatives.
+//
+// PolylineProfileOptions (defaults: the rule above, as ego's fits use it):
+//  * corner_dv > 0: a vertex's speed is instead the largest one whose direction change there,
+//    2 v sin(turn / 2), is at most corner_dv (m/s): sharp corners are passed nearly at rest, so
+//    a cubic through the samples neither cuts them nor needs more than the limits to follow.
+//  * absorb_start_velocity: the part of v0 not along the first segment (sideways, or backwards)
+//    is taken out smoothly: the samples get the offset r t (1 - t / T)^2 (r that part, T =
+//    4 |r| / accel, so its acceleration stays within accel), which matches v0 at the start and
+//    vanishes from T on; the samples then agree with the pinned start velocity.
+struct PolylineProfileOptions {
+  double corner_dv = 0.0;
+  bool absorb_start_velocity = false;
+};
 PolylineFit fit_polyline(const std::vector<Eigen::Vector3d>& poly, const Eigen::Vector3d& v0, const Eigen::Vector3d& a0,
-                         double v_cruise, double accel, double ts_max, int min_samples);
+                         double v_cruise, double accel, double ts_max, int min_samples,
+                         const PolylineProfileOptions& options = {});
 
 // EGO's time re-allocation until within the limits (at most `rounds`), holding the floor with
 // `modes` (same size as the control points) after each.

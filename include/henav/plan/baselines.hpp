@@ -142,10 +142,22 @@ struct HENAV_API AstarPlannerParams {
   std::size_t max_nodes = 8'000'000;  // memory guard on the box
   double max_search_ms = 0.0;    // extra limit per search; 0 = only the Termination
   bool shortcut = true;          // line-of-sight shortcut within each mode run (ours; HDF unknown)
+  // Extra clearance (m) of the searched and shortcut path beyond the final check's body (ours):
+  // the lattice and the shortcut use the footprint box grown by body.body_margin + clearance,
+  // so the B-spline through the path has room to deviate from it; when nothing is found with
+  // it (the goal or a passage needs the whole width), the search is repeated with 0.
+  double clearance = 0.05;
+  // Largest change of the velocity vector (m/s) where the path turns (ours): a vertex with turn
+  // angle th is passed at min(cruise, corner_speed_change / (2 sin(th / 2))), sharp corners
+  // nearly at rest, so the spline follows the polyline within the limits; scaled down with
+  // cruise_speed by each re-fit. 0: the older rule (speed down to 20 % at 90 degrees).
+  double corner_speed_change = 0.6;
   double cruise_speed = 1.0;     // fraction of max_vel of the time parameterisation (ours)
   double accel = 0.5;            // fraction of max_acc of the speed profile (ours)
   double feasibility_tolerance = 0.05;  // as EGO's check
-  int max_refits = 4;            // slower / denser re-fits when the spline cuts a corner into an obstacle (ours)
+  // Re-fits (ours): over the limits -> slower (cruise, accel and corner speeds x 0.75); cutting a
+  // corner into an obstacle -> also denser knots (ts / 1.5).
+  int max_refits = 4;
   double start_relax_radius = 0.3;  // m: near the start the body itself is checked, not its footprint square (ours)
   GroundJudge ground_judge{};    // threshold / hysteresis (ground height set at plan())
   double floor_height = 0.0;     // m

@@ -200,6 +200,34 @@ TEST(Trial, BaselinesRunInTheSameHarness) {
   }
 }
 
+TEST(Trial, AstarReachesTheGoalInRoomSeed1WithTruthSensing) {
+  // Regression: every astar replan used to fail ("no usable time-parameterisation of the A*
+  // path: collides at ..."): the configuration space's footprint box was smaller than the grown
+  // body at 45 degrees, the shortcut path touched it, and the spline through the path cut its
+  // corners (or, re-fitted with denser knots, broke the acceleration limit).
+  TrialSpec spec;
+  spec.world = WorldKind::Room;
+  spec.seed = 1;
+  spec.method = Method::Astar;
+  spec.sensing = Sensing::Truth;
+  spec.camera_rate_hz = 10.0;  // the truth scan is dense: 10 Hz keeps the test short
+  spec.timeout_s = 120.0;      // astar slows down at every corner of its path
+  spec.record_path = true;
+  const TrialResult r = run_trial(spec);
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_FALSE(r.collided) << r.message;
+  EXPECT_FALSE(r.timed_out) << r.message;
+  EXPECT_EQ(r.method, "astar");
+  EXPECT_GT(r.fly_time_s, 0.0);  // over the barrier
+  EXPECT_LE((r.path.back().p - generate_world(WorldKind::Room, 1).goal()).norm(), spec.goal_tolerance);
+  // Every executed pose is free of the true world (the harness stops at the first that is not;
+  // checked here again on the recorded path).
+  const World w = generate_world(WorldKind::Room, 1);
+  for (std::size_t i = 0; i < r.path.size(); i += 5)
+    ASSERT_FALSE(w.collides(spec.body, Pose::from_xyz_yaw(r.path[i].p, r.path[i].yaw))) << "t = " << r.path[i].t;
+  expect_consistent(r, spec);
+}
+
 TEST(Trial, BadSpecsThrow) {
   auto throws = [](TrialSpec s, const char* what) {
     try {
