@@ -42,6 +42,22 @@ DepthFrame DepthCamera::render(const World& world, const Pose& body_pose) {
 }
 
 void DepthCamera::render(const World& world, const Pose& body_pose, DepthFrame& out) {
+  render_impl(world, body_pose, out, nullptr, nullptr);
+}
+
+void DepthCamera::render_pixels(const World& world, const Pose& body_pose, DepthFrame& out,
+                                const std::vector<bool>& use_col, const std::vector<bool>& use_row) {
+  const CameraIntrinsics& k = options_.intrinsics;
+  if (use_col.size() != static_cast<std::size_t>(k.width) || use_row.size() != static_cast<std::size_t>(k.height))
+    throw Error(ErrorCode::InvalidArgument, "pixel masks must have the image's width and height", "DepthCamera::render_pixels");
+  if (options_.noise_stddev > 0.0)
+    render_impl(world, body_pose, out, nullptr, nullptr);
+  else
+    render_impl(world, body_pose, out, &use_col, &use_row);
+}
+
+void DepthCamera::render_impl(const World& world, const Pose& body_pose, DepthFrame& out, const std::vector<bool>* use_col,
+                              const std::vector<bool>* use_row) {
   const CameraIntrinsics& k = options_.intrinsics;
   const std::size_t n = rays_.size();
   out.sensing = Sensing::Camera;
@@ -63,7 +79,13 @@ void DepthCamera::render(const World& world, const Pose& body_pose, DepthFrame& 
   const Eigen::Matrix3d& r = out.camera_to_world.rotation;
   const Eigen::Vector3d& o = out.camera_to_world.translation;
   const bool noisy = options_.noise_stddev > 0.0;
+  const std::size_t w = static_cast<std::size_t>(k.width);
   for (std::size_t i = 0; i < n; ++i) {
+    if (use_row != nullptr && (!(*use_row)[i / w] || !(*use_col)[i % w])) {
+      out.depth.depth[i] = 0.0f;
+      if (options_.labels) out.labels[i] = SemanticClass::Empty;
+      continue;
+    }
     const Eigen::Vector3d& dc = rays_[i];
     const double dz = dc.z();  // cosine to the optical axis
     const auto hit = world.raycast(o, r * dc, options_.max_depth / dz);
@@ -95,6 +117,17 @@ TruthScan truth_points(const World& world, const Pose& body_pose, const Eigen::V
   scan.region.min = ((c - half_extent) / resolution).array().floor().matrix() * resolution;
   scan.region.max = ((c + half_extent) / resolution).array().ceil().matrix() * resolution;
   const VoxelGrid g = world.voxelize(resolution, scan.region, VoxelRule::Overlap);
+  // Count first, so the point list is allocated once (the scan is large: tens of thousands).
+  std::size_t count = 0;
+  for (int k = 0; k < g.nz; ++k)
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        const SemanticClass cls = g.at(i, j, k);
+        if (cls == SemanticClass::Empty) continue;
+        if (cls == SemanticClass::Floor && k + 1 < g.nz && g.at(i, j, k + 1) == SemanticClass::Floor) continue;
+        ++count;
+      }
+  scan.points.reserve(count);
   for (int k = 0; k < g.nz; ++k)
     for (int j = 0; j < g.ny; ++j)
       for (int i = 0; i < g.nx; ++i) {

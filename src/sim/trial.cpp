@@ -140,6 +140,23 @@ TrialResult run_trial(const TrialSpec& spec) {
   if (cam_opt.seed == 0) cam_opt.seed = derive_seed(spec.seed, 102);
   DepthCamera camera(cam_opt);
   DepthFrame frame;
+  // The pixels the Pipeline reads (LocalMap::insert_depth_image: every pixel_skip-th from
+  // depth_margin; the network, when it runs: every pixel_skip-th from 0). Only those are
+  // rendered; the others would be ignored anyway, so the trial is the same as with full frames.
+  std::vector<bool> use_col(static_cast<std::size_t>(cam_opt.intrinsics.width), false);
+  std::vector<bool> use_row(static_cast<std::size_t>(cam_opt.intrinsics.height), false);
+  {
+    const int skip = std::max(1, po.map.pixel_skip), margin = std::max(0, po.map.depth_margin);
+    const bool network = !po.weights_path.empty();
+    auto mark = [&](std::vector<bool>& use) {
+      const int n = static_cast<int>(use.size());
+      for (int i = margin; i < n - margin; i += skip) use[static_cast<std::size_t>(i)] = true;
+      if (network)
+        for (int i = 0; i < n; i += skip) use[static_cast<std::size_t>(i)] = true;
+    };
+    mark(use_col);
+    mark(use_row);
+  }
   Rng noise(derive_seed(spec.seed, 103));
 
   const Pose start_pose = world.start_pose();
@@ -154,6 +171,7 @@ TrialResult run_trial(const TrialSpec& spec) {
   modes.reserve(static_cast<std::size_t>(max_steps) + 2);
   modes.push_back({0.0, odom.mode});
   if (spec.record_path) r.path.push_back({0.0, odom.p, *odom.yaw, odom.mode});
+  std::vector<Eigen::Vector3d> pts;  // truth sensing: the scan's points
   long frames = 0;
   double end_t = 0.0;
   std::string outcome;
@@ -164,11 +182,11 @@ TrialResult run_trial(const TrialSpec& spec) {
     if (t + 1e-9 >= static_cast<double>(frames) / spec.camera_rate_hz) {
       const Pose body = Pose::from_xyz_yaw(odom.p, odom.yaw.value_or(0.0));
       if (spec.sensing == Sensing::Camera) {
-        camera.render(world, body, frame);
+        camera.render_pixels(world, body, frame, use_col, use_row);
         pipe.add_depth_image(frame.depth, cam_opt.intrinsics, frame.camera_to_world, t);
       } else {
         const TruthScan scan = truth_points(world, body);
-        std::vector<Eigen::Vector3d> pts;
+        pts.clear();  // reused across frames
         pts.reserve(scan.points.size());
         for (const auto& lp : scan.points) pts.push_back(lp.position);
         pipe.add_point_cloud(pts, odom.p, t);

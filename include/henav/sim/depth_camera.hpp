@@ -51,11 +51,21 @@ class HENAV_API DepthCamera {
   const DepthCameraOptions& options() const { return options_; }
   DepthFrame render(const World& world, const Pose& body_pose);
   void render(const World& world, const Pose& body_pose, DepthFrame& out);
+  // Renders only the pixels (u, v) with use_col[u] and use_row[v] (sizes width and height); the
+  // others read 0 ("no return") and label Empty. The rendered pixels, the frame index, the drop
+  // draw and the pose are exactly render()'s. With noise (noise_stddev > 0) every pixel is
+  // rendered, since the noise draws run in pixel order. For a consumer that reads a known
+  // subset (LocalMap reads every pixel_skip-th pixel): the trial harness uses it.
+  void render_pixels(const World& world, const Pose& body_pose, DepthFrame& out, const std::vector<bool>& use_col,
+                     const std::vector<bool>& use_row);
   // Next frame index (reproducible sequences: same seed and same index give the same noise).
   std::uint64_t next_frame_index() const { return next_frame_; }
   void set_next_frame_index(std::uint64_t index) { next_frame_ = index; }
 
  private:
+  void render_impl(const World& world, const Pose& body_pose, DepthFrame& out, const std::vector<bool>* use_col,
+                   const std::vector<bool>* use_row);
+
   DepthCameraOptions options_;
   std::vector<Eigen::Vector3d> rays_;  // unit directions in the optical frame
   std::uint64_t next_frame_ = 0;

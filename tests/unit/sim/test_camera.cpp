@@ -178,3 +178,47 @@ TEST(Camera, TruthPointsAreLabelledVoxelsAroundTheRobot) {
   EXPECT_EQ(pillar, 6u * 6u * 10u);
   EXPECT_EQ(floor, 60u * 60u);
 }
+
+// render_pixels (the trial harness renders only the pixels the map reads): the rendered pixels,
+// labels, frame index and pose are render()'s; the others are 0 / Empty; with noise, every pixel
+// is rendered, exactly as render() does.
+TEST(Camera, RenderPixelsMatchesRenderOnTheChosenPixels) {
+  const World w = generate_world(WorldKind::Room, 1);
+  for (const double noise : {0.0, 0.01}) {
+    DepthCameraOptions o;
+    o.labels = true;
+    o.noise_stddev = noise;
+    o.seed = 5;
+    DepthCamera full(o), part(o);
+    std::vector<bool> cols(static_cast<std::size_t>(o.intrinsics.width)), rows(static_cast<std::size_t>(o.intrinsics.height));
+    for (std::size_t u = 0; u < cols.size(); ++u) cols[u] = u % 2 == 1;
+    for (std::size_t v = 0; v < rows.size(); ++v) rows[v] = v % 3 != 0;
+    DepthFrame a, b;
+    std::size_t rendered = 0, returns = 0;
+    for (int i = 0; i < 4; ++i) {
+      const Pose body = Pose::from_xyz_yaw({-8.0 + 2.5 * i, 0.3 * i, 0.1 + 0.4 * i}, 0.4 * i - 0.3);
+      full.render(w, body, a);
+      part.render_pixels(w, body, b, cols, rows);
+      ASSERT_EQ(a.frame_index, b.frame_index);
+      ASSERT_EQ(a.dropped, b.dropped);
+      ASSERT_EQ(a.camera_to_world.translation, b.camera_to_world.translation);
+      for (int v = 0; v < o.intrinsics.height; ++v)
+        for (int u = 0; u < o.intrinsics.width; ++u) {
+          const std::size_t k = static_cast<std::size_t>(v) * o.intrinsics.width + u;
+          if (noise > 0.0 || (cols[static_cast<std::size_t>(u)] && rows[static_cast<std::size_t>(v)])) {
+            ASSERT_EQ(a.depth.depth[k], b.depth.depth[k]) << u << "," << v;
+            ASSERT_EQ(a.labels[k], b.labels[k]);
+            ++rendered;
+            returns += a.depth.depth[k] > 0.0f;
+          } else {
+            ASSERT_EQ(b.depth.depth[k], 0.0f);
+            ASSERT_EQ(b.labels[k], SemanticClass::Empty);
+          }
+        }
+    }
+    EXPECT_GT(returns, rendered / 8);  // the room is seen, not empty frames
+  }
+  DepthCamera cam;
+  DepthFrame f;
+  EXPECT_THROW(cam.render_pixels(w, kBody, f, std::vector<bool>(3), std::vector<bool>(480)), henav::Error);
+}
