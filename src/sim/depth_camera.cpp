@@ -117,26 +117,22 @@ TruthScan truth_points(const World& world, const Pose& body_pose, const Eigen::V
   scan.region.min = ((c - half_extent) / resolution).array().floor().matrix() * resolution;
   scan.region.max = ((c + half_extent) / resolution).array().ceil().matrix() * resolution;
   const VoxelGrid g = world.voxelize(resolution, scan.region, VoxelRule::Overlap);
+  // Occupied voxels; the solid below z = 0 contributes its top layer only (the floor surface).
+  auto for_each_point = [&g](auto&& f) {
+    for (int k = 0; k < g.nz; ++k)
+      for (int j = 0; j < g.ny; ++j)
+        for (int i = 0; i < g.nx; ++i) {
+          const SemanticClass cls = g.at(i, j, k);
+          if (cls == SemanticClass::Empty) continue;
+          if (cls == SemanticClass::Floor && k + 1 < g.nz && g.at(i, j, k + 1) == SemanticClass::Floor) continue;
+          f(i, j, k, cls);
+        }
+  };
   // Count first, so the point list is allocated once (the scan is large: tens of thousands).
   std::size_t count = 0;
-  for (int k = 0; k < g.nz; ++k)
-    for (int j = 0; j < g.ny; ++j)
-      for (int i = 0; i < g.nx; ++i) {
-        const SemanticClass cls = g.at(i, j, k);
-        if (cls == SemanticClass::Empty) continue;
-        if (cls == SemanticClass::Floor && k + 1 < g.nz && g.at(i, j, k + 1) == SemanticClass::Floor) continue;
-        ++count;
-      }
+  for_each_point([&count](int, int, int, SemanticClass) { ++count; });
   scan.points.reserve(count);
-  for (int k = 0; k < g.nz; ++k)
-    for (int j = 0; j < g.ny; ++j)
-      for (int i = 0; i < g.nx; ++i) {
-        const SemanticClass cls = g.at(i, j, k);
-        if (cls == SemanticClass::Empty) continue;
-        // The solid below z = 0 contributes its top layer only (the floor surface).
-        if (cls == SemanticClass::Floor && k + 1 < g.nz && g.at(i, j, k + 1) == SemanticClass::Floor) continue;
-        scan.points.push_back({g.centre(i, j, k), cls});
-      }
+  for_each_point([&](int i, int j, int k, SemanticClass cls) { scan.points.push_back({g.centre(i, j, k), cls}); });
   return scan;
 }
 

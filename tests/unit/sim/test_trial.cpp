@@ -49,13 +49,19 @@ TEST(Trial, MethodNames) {
   EXPECT_FALSE(parse_method("").has_value());
 }
 
-TEST(Trial, RoomWithTruthSensingReachesTheGoal) {
+// Room seed 1 with truth sensing at 10 Hz (the truth scan is dense: 10 Hz keeps tests short).
+TrialSpec room1_truth(Method method) {
   TrialSpec spec;
   spec.world = WorldKind::Room;
   spec.seed = 1;
-  spec.method = Method::Ag;
+  spec.method = method;
   spec.sensing = Sensing::Truth;
-  spec.camera_rate_hz = 10.0;  // the truth scan is dense: 10 Hz keeps the test short
+  spec.camera_rate_hz = 10.0;
+  return spec;
+}
+
+TEST(Trial, RoomWithTruthSensingReachesTheGoal) {
+  TrialSpec spec = room1_truth(Method::Ag);
   const TrialResult r = run_trial(spec);
   EXPECT_TRUE(r.success) << r.message;
   EXPECT_FALSE(r.collided) << r.message;
@@ -205,12 +211,7 @@ TEST(Trial, AstarReachesTheGoalInRoomSeed1WithTruthSensing) {
   // path: collides at ..."): the configuration space's footprint box was smaller than the grown
   // body at 45 degrees, the shortcut path touched it, and the spline through the path cut its
   // corners (or, re-fitted with denser knots, broke the acceleration limit).
-  TrialSpec spec;
-  spec.world = WorldKind::Room;
-  spec.seed = 1;
-  spec.method = Method::Astar;
-  spec.sensing = Sensing::Truth;
-  spec.camera_rate_hz = 10.0;  // the truth scan is dense: 10 Hz keeps the test short
+  TrialSpec spec = room1_truth(Method::Astar);
   spec.timeout_s = 120.0;      // astar slows down at every corner of its path
   spec.record_path = true;
   const TrialResult r = run_trial(spec);
