@@ -123,6 +123,45 @@ class Training(unittest.TestCase):
             with open(os.path.join(out, "log.jsonl")) as f:
                 rec = json.loads(f.readline())
             self.assertIn("val_completion_iou", rec)
+            self.assertIn(rec["empty_offset"], train.EMPTY_OFFSETS)
+            self.assertIn("val_argmax_completion_iou", rec)
+            # The shipped decision is what the exported file computes: evaluate.py on the .hnw
+            # scores the same completion IoU as the training log (same frames, same input).
+            from lbscnet import evaluate, export
+            m, meta = export.load_hnw(os.path.join(out, "best.hnw"))
+            prov = json.loads(meta["henav.provenance"])
+            self.assertEqual(prov["empty_logit_offset"], rec["empty_offset"])
+            self.assertEqual(prov["data_sequences"], [["room", 1, "train"], ["room", 1, "val"]])
+            pred_dir = os.path.join(d, "pred")
+            self.assertEqual(evaluate.main(["--weights", os.path.join(out, "best.hnw"), "--data", d, "--input",
+                                            "dataset", "--out", pred_dir, "--threads", "1"]), 0)
+            self.assertEqual(sorted(os.listdir(os.path.join(pred_dir, "pred"))), ["01_000000.label"])
+            self.assertEqual(os.path.getsize(os.path.join(pred_dir, "pred", "01_000000.label")),
+                             2 * int(np.prod(cfg.grid)))
+
+    def test_empty_offset_lowers_only_the_empty_logits(self):
+        torch.manual_seed(1)
+        cfg = train.make_config("robot_local", 4)
+        with tempfile.TemporaryDirectory() as d:
+            write_tiny_dataset(d, cfg, frames=1)
+            batch = collate([SscDataset(d, "val", cfg)[0]])
+            model = train.LBSCNet(cfg).eval()
+            bias = model.bev_model.outc.conv.bias.detach().clone()
+            shifted = train.apply_empty_offset(model, 1.5)
+            with torch.no_grad():
+                a = model(batch["points"], batch["occupancy"])["pred_semantic_1_1"]
+                b = shifted(batch["points"], batch["occupancy"])["pred_semantic_1_1"]
+            self.assertTrue(torch.allclose(a[:, 0] - 1.5, b[:, 0], atol=1e-5))
+            self.assertTrue(torch.equal(a[:, 1:], b[:, 1:]))
+            self.assertTrue(torch.equal(model.bev_model.outc.conv.bias, bias))  # the original is untouched
+
+    def test_script_form_runs(self):
+        import subprocess
+        for script in ("train.py", "evaluate.py", "model_fixture.py"):
+            r = subprocess.run([sys.executable, os.path.join(HERE, "lbscnet", script), "--help"],
+                               capture_output=True, text=True, cwd=os.path.dirname(HERE))
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("usage", r.stdout)
 
 
 if __name__ == "__main__":

@@ -138,10 +138,13 @@ def metadata(cfg, provenance):
     }
 
 
-def export_model(model, path, provenance):
-    """Folds (unless already folded) and writes `path`. Returns (tensors, metadata)."""
+def export_model(model, path, provenance, f16=False):
+    """Folds (unless already folded) and writes `path` (float16 tensors with f16). Returns
+    (tensors, metadata)."""
     folded = model if getattr(model, "henav_folded", False) else fold_batch_norms(model)
     tensors = henav_tensors(folded)
+    if f16:
+        tensors = {k: v.astype(np.float16) for k, v in tensors.items()}
     meta = metadata(model.cfg, provenance)
     henav_weights.write(path, tensors, meta)
     return tensors, meta

@@ -24,15 +24,22 @@ import subprocess
 import sys
 import time
 
+import copy
+
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .configs import get_config
-from .data import IGNORE, SscDataset, collate, voxel_counts
-from .export import export_model
-from .model import LBSCNet
-from .sparse import crop_points, voxelize
+if __package__ in (None, ""):  # run as a script (python3 tools/lbscnet/train.py): import as the package
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    __package__ = "lbscnet"  # noqa: A001
+    import lbscnet  # noqa: F401,E402
+
+from .configs import get_config  # noqa: E402
+from .data import IGNORE, SscDataset, collate, voxel_counts  # noqa: E402
+from .export import export_model  # noqa: E402
+from .model import LBSCNet  # noqa: E402
+from .sparse import crop_points, voxelize  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 import ssc_metrics  # noqa: E402
@@ -110,15 +117,36 @@ def losses(model, batch, w_sc, w_ss):
     return sum(total.values()), {k: float(v) for k, v in total.items()}
 
 
-def evaluate(model, loader, num_classes):
+# Empty-logit offsets tried by the decision calibration (see apply_empty_offset).
+EMPTY_OFFSETS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+
+
+def evaluate(model, loader, num_classes, offsets=(0.0,)):
+    """Validation metrics of argmax(logits - offset * [class == empty]) for each offset.
+    Returns {offset: scores}; offset 0 is the plain argmax."""
     model.eval()
-    m = ssc_metrics.CompletionMetrics(num_classes)
+    ms = {d: ssc_metrics.CompletionMetrics(num_classes) for d in offsets}
     with torch.no_grad():
         for batch in loader:
-            pred = model(batch["points"], batch["occupancy"])["pred_semantic_1_1"].argmax(1)
-            m.add(pred.numpy(), batch["labels"][1].numpy())
+            logits = model(batch["points"], batch["occupancy"])["pred_semantic_1_1"]
+            gt = batch["labels"][1].numpy()
+            for d, m in ms.items():
+                shifted = logits.clone()
+                shifted[:, 0] -= d
+                m.add(shifted.argmax(1).numpy(), gt)
     model.train()
-    return m.scores()
+    return {d: m.scores() for d, m in ms.items()}
+
+
+def apply_empty_offset(model, offset):
+    """A copy of `model` whose empty-class logits are lowered by `offset` (the outc bias of the Z
+    channels of class 0: channel c -> class c // Z). Same network, a calibrated decision: argmax
+    of the shifted logits predicts occupied wherever p_empty < e^offset * max_c p_c."""
+    m = copy.deepcopy(model)
+    z = m.cfg.grid[2]
+    with torch.no_grad():
+        m.bev_model.outc.conv.bias[:z] -= offset
+    return m
 
 
 def progress(epoch, i, n, loss, t0, stream=sys.stderr):
@@ -136,6 +164,16 @@ def git_commit():
                               cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def data_sequences(root):
+    """(world, seed, split) of every sequence of a henav dataset (empty for SemanticKITTI)."""
+    try:
+        with open(os.path.join(root, "dataset.json")) as f:
+            meta = json.load(f)
+    except OSError:
+        return []
+    return [[q["world"], q["seed"], q["split"]] for q in meta.get("sequences", [])]
 
 
 def make_config(name, sem_base):
@@ -161,7 +199,14 @@ def main(argv=None):
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--limit-train", type=int, default=0, help="use only the first N training frames")
     ap.add_argument("--weight-sample", type=int, default=200, help="frames sampled for the class weights")
+    ap.add_argument("--empty-offset", default="auto",
+                    help="decision calibration: 'auto' picks, each epoch, the empty-logit offset of "
+                         f"{list(EMPTY_OFFSETS)} with the best validation completion IoU; a number fixes it "
+                         "(0: the plain argmax). The exported weights carry it (outc bias)")
+    ap.add_argument("--limit-val", type=int, default=0, help="validate on every k-th frame so that N frames remain")
+    ap.add_argument("--f16", action="store_true", help="export float16 weights (half the file)")
     a = ap.parse_args(argv)
+    offsets = EMPTY_OFFSETS if a.empty_offset == "auto" else (float(a.empty_offset),)
 
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
@@ -171,6 +216,8 @@ def main(argv=None):
     if a.limit_train:
         train_set.items = train_set.items[: a.limit_train]
     val_set = SscDataset(a.data, "val", cfg)
+    if a.limit_val and a.limit_val < len(val_set):
+        val_set.items = val_set.items[:: -(-len(val_set.items) // a.limit_val)]
     counts = voxel_counts(train_set, cfg.num_classes, a.weight_sample)
     w_sc = torch.tensor(1.0 / np.log(counts + 0.001 + 1.0), dtype=torch.float32)  # +1: a class with 0 voxels
     w_ss = w_sc[1:].clone()
@@ -204,21 +251,32 @@ def main(argv=None):
             progress(epoch, i, len(loader), run, t0)
         sched.step()
         sys.stderr.write("\n")
-        scores = evaluate(model, val_loader, cfg.num_classes)
+        all_scores = evaluate(model, val_loader, cfg.num_classes, offsets)
+        offset = max(all_scores, key=lambda d: all_scores[d]["completion_iou"])
+        scores, plain = all_scores[offset], all_scores[min(all_scores)]
         record = {"epoch": epoch, "loss": run, "lr": opt.param_groups[0]["lr"], "seconds": time.time() - t0,
-                  "val_completion_iou": scores["completion_iou"], "val_miou": scores["miou"],
-                  "val_precision": scores["precision"], "val_recall": scores["recall"]}
+                  "empty_offset": offset, "val_completion_iou": scores["completion_iou"], "val_miou": scores["miou"],
+                  "val_precision": scores["precision"], "val_recall": scores["recall"],
+                  "val_argmax_completion_iou": plain["completion_iou"], "val_argmax_miou": plain["miou"],
+                  "val_by_offset": {str(d): [round(v["completion_iou"], 4), round(v["miou"], 4)]
+                                    for d, v in all_scores.items()}}
         with open(os.path.join(a.out, "log.jsonl"), "a") as f:
             f.write(json.dumps(record) + "\n")
         print(json.dumps(record), file=sys.stderr)
         improved = scores["completion_iou"] > best
         if improved:
             best = scores["completion_iou"]
-            torch.save({"model": model.state_dict(), "epoch": epoch, "scores": scores, "config": cfg.name}, os.path.join(a.out, "best.pt"))
+            torch.save({"model": model.state_dict(), "epoch": epoch, "scores": scores, "config": cfg.name,
+                        "empty_offset": offset, "sem_base": cfg.sem_base},
+                       os.path.join(a.out, "best.pt"))
             provenance = json.dumps({"command": command, "commit": git_commit(), "epoch": epoch,
-                                     "data": os.path.abspath(a.data), "val_completion_iou": scores["completion_iou"],
-                                     "val_miou": scores["miou"], "sem_base": cfg.sem_base, "seed": a.seed})
-            export_model(model.eval(), os.path.join(a.out, "best.hnw"), provenance)
+                                     "data": os.path.abspath(a.data), "data_sequences": data_sequences(a.data),
+                                     "val_completion_iou": scores["completion_iou"], "val_miou": scores["miou"],
+                                     "val_precision": scores["precision"], "val_recall": scores["recall"],
+                                     "val_argmax_completion_iou": plain["completion_iou"],
+                                     "empty_logit_offset": offset, "sem_base": cfg.sem_base, "seed": a.seed})
+            export_model(apply_empty_offset(model, offset).eval(), os.path.join(a.out, "best.hnw"), provenance,
+                         f16=a.f16)
             model.train()
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                     "epoch": epoch, "best": best, "rng": torch.get_rng_state()}, last)
