@@ -50,8 +50,14 @@ enum class PipelineMode : std::uint8_t { Threaded = 0, Stepped };
 struct HENAV_API PipelineOptions {
   PipelineMode mode = PipelineMode::Threaded;
   map::LocalMapOptions map{};
-  // Network weight file (LBSCNet, robot-local frame; docs/lbscnet-reference.md). Empty: no
-  // network, the map and the planner run alone and the status says so.
+  // Network weight file (LBSCNet, robot-local frame; docs/lbscnet-reference.md):
+  //   ""        no network, the map and the planner run alone and the status says so;
+  //   "none"    the same, said explicitly (kNoWeights);
+  //   "default" the model shipped with henav (kDefaultWeights: models/lbscnet-robot-local.hnw,
+  //             docs/model.md), found by default_weights_path(); the constructor throws
+  //             Error(IoError) naming the places it looked when it is not there;
+  //   a path    that .hnw file.
+  // The library reads no file unless asked: an empty path stays "no network".
   std::string weights_path;
   // Replanner FSM and AgPlanner parameters. Its `body` is replaced by `body` below.
   plan::ReplannerParams replanner{};
@@ -75,6 +81,19 @@ struct HENAV_API PipelineOptions {
   // The first bad field, by name (map, replanner, energy, body, rates).
   Status validate() const;
 };
+
+// PipelineOptions::weights_path values with a meaning of their own.
+inline constexpr const char* kDefaultWeights = "default";
+inline constexpr const char* kNoWeights = "none";
+// File name of the shipped robot-local model (docs/model.md).
+inline constexpr const char* kDefaultWeightsFile = "lbscnet-robot-local.hnw";
+
+// Where the shipped model is looked for, in this order: the source checkout this library was
+// built from (<source>/models/, so build trees work without installing) and the installed data
+// directory (<prefix>/share/henav/models/).
+HENAV_API std::vector<std::string> default_weights_candidates();
+// The first candidate that exists; throws Error(IoError) listing the candidates when none does.
+HENAV_API std::string default_weights_path();
 
 struct PipelineStatus {
   PipelineMode mode = PipelineMode::Threaded;

@@ -2,9 +2,12 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
+#include <system_error>
 #include <utility>
 
 #include "henav/core/error.hpp"
+#include "henav/pipeline.hpp"
 #include "henav/ssc/lbscnet.hpp"
 
 namespace henav::pipeline_detail {
@@ -13,6 +16,8 @@ namespace {
 // LBSCNet on the robot-local frame of its weight file (docs/lbscnet-reference.md): yaw-aligned
 // with the body, gravity-aligned, x forward from the robot's position, y left, z = height above
 // the world floor. Rows are (x, y, z, r) with r = |p - sensor| / 10.
+constexpr double kPastSurface = 1e-4;  // m, as sim::SscDatasetOptions' scan points
+
 class LbscnetPredictor final : public Predictor {
  public:
   explicit LbscnetPredictor(ssc::Lbscnet net) : net_(std::move(net)) {}
@@ -28,7 +33,14 @@ class LbscnetPredictor final : public Predictor {
     rows_.clear();
     rows_.reserve(points.size() * 4);
     for (const Eigen::Vector3d& pb : points) {
-      const Eigen::Vector3d q = world_to_local.apply(body_to_world.apply(pb));
+      // The training data's convention (docs/dataset.md): a point sits 0.1 mm past the surface
+      // it hit, along its ray, so a floor return falls in the floor's voxel (z < 0), not in the
+      // free voxel above it; a camera return on the surface itself would put the floor one
+      // layer too high, which the network completes into obstacles around the robot.
+      Eigen::Vector3d q = world_to_local.apply(body_to_world.apply(pb));
+      const Eigen::Vector3d ray = q - sensor;
+      const double range = ray.norm();
+      if (range > 0.0) q += ray * (kPastSurface / range);
       rows_.push_back(static_cast<float>(q.x()));
       rows_.push_back(static_cast<float>(q.y()));
       rows_.push_back(static_cast<float>(q.z()));
@@ -37,9 +49,14 @@ class LbscnetPredictor final : public Predictor {
     net_.run_points(rows_.data(), points.size(), 4);
     // Only what the input did not already show: the map has the observed cells itself.
     net_.occupied_centres(centres_, /*exclude_input_occupied=*/true);
+    // Nothing below the floor (local z < 0, the network's floor class): the map has the floor
+    // itself (LocalMapOptions::floor_height, not inflated), whereas predicted cells are inflated
+    // like obstacles, and inflated floor cells reach the body of a robot standing on the floor
+    // (every plan then fails with StartInCollision).
     std::vector<Eigen::Vector3d> out;
     out.reserve(centres_.size());
-    for (const auto& c : centres_) out.push_back(local_to_world.apply(Eigen::Vector3d(c[0], c[1], c[2])));
+    for (const auto& c : centres_)
+      if (c[2] >= 0.0f) out.push_back(local_to_world.apply(Eigen::Vector3d(c[0], c[1], c[2])));
     return out;
   }
 
@@ -53,16 +70,47 @@ class LbscnetPredictor final : public Predictor {
 
 PredictorChoice make_predictor(const std::string& weights_path) {
   PredictorChoice c;
-  if (weights_path.empty()) {
+  if (weights_path.empty() || weights_path == kNoWeights) {
     c.message = "no network: map and planner only";
     return c;
   }
+  const std::string path = weights_path == kDefaultWeights ? default_weights_path() : weights_path;
   ssc::LbscnetOptions opt;
   opt.labels = true;
-  ssc::Lbscnet net = ssc::Lbscnet::load(weights_path, opt);  // throws for a bad file
-  c.message = "network: " + net.config().name + " (" + weights_path + ")";
+  ssc::Lbscnet net = ssc::Lbscnet::load(path, opt);  // throws for a bad file
+  c.message = "network: " + net.config().name + " (" + path + ")";
   c.predictor = std::make_unique<LbscnetPredictor>(std::move(net));
   return c;
 }
 
 }  // namespace henav::pipeline_detail
+
+namespace henav {
+
+std::vector<std::string> default_weights_candidates() {
+  std::vector<std::string> c;
+#ifdef HENAV_MODEL_SOURCE_DIR
+  c.push_back(std::string(HENAV_MODEL_SOURCE_DIR) + "/" + kDefaultWeightsFile);
+#endif
+#ifdef HENAV_MODEL_INSTALL_DIR
+  c.push_back(std::string(HENAV_MODEL_INSTALL_DIR) + "/" + kDefaultWeightsFile);
+#endif
+  return c;
+}
+
+std::string default_weights_path() {
+  const std::vector<std::string> candidates = default_weights_candidates();
+  std::string looked;
+  for (const std::string& p : candidates) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec)) return p;
+    looked += (looked.empty() ? "" : ", ") + p;
+  }
+  throw Error(ErrorCode::IoError,
+              std::string("the default network weights (") + kDefaultWeightsFile +
+                  ") are missing; looked in: " + (looked.empty() ? "(no places configured)" : looked) +
+                  ". Install henav, pass a weights path, or \"none\" to run without the network",
+              "default_weights_path");
+}
+
+}  // namespace henav
