@@ -15,6 +15,7 @@
 
 #include "cli_common.hpp"
 #include "henav/core/error.hpp"
+#include "henav/pipeline.hpp"
 #include "henav/sim/campaign.hpp"
 #include "henav/sim/report.hpp"
 #include "henav/sim/trial_svg.hpp"
@@ -164,8 +165,8 @@ void run_sim(const SimArgs& args) {
   std::fprintf(stderr, ": world %s, seeds %s, method %s, sensing %s; %d job%s\n", join(args.worlds).c_str(),
                args.seeds.c_str(), join(args.methods).c_str(), join(args.sensings).c_str(), jobs, jobs == 1 ? "" : "s");
   if (std::find(spec.methods.begin(), spec.methods.end(), sim::Method::Henav) != spec.methods.end() &&
-      args.weights.empty())
-    std::fprintf(stderr, "henav sim: no --weights: the henav method runs without network predictions\n");
+      args.weights == kNoWeights)
+    std::fprintf(stderr, "henav sim: --weights none: the henav method runs without network predictions\n");
 
   auto progress = std::make_shared<Progress>(specs.size(), isatty(fileno(stderr)) == 1, args.quiet);
   options.progress = [progress](std::size_t done, std::size_t, const sim::TrialResult& last) {
@@ -253,8 +254,8 @@ void add_sim_command(CLI::App& app) {
   cmd->add_option("--svg", args->svg_dir, "Write a picture per trial and summary.svg into this directory");
   cmd->add_option("--timeout", args->timeout_s, "Trial timeout in simulated seconds (default 60)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--weights", args->weights, "Network weights for the henav method (.hnw)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option("--weights", args->weights, "Network weights for the henav method (.hnw; default: the shipped model, 'none': without)")
+      ->check(CLI::ExistingFile | CLI::IsMember({std::string(kNoWeights)}));
   cmd->add_flag("--quiet,-q", args->quiet, "No progress output");
   cmd->callback([args] { run_sim(*args); });
 }

@@ -123,10 +123,8 @@ TrialResult run_trial(const TrialSpec& spec) {
   po.timing_history = static_cast<std::size_t>(spec.timeout_s * spec.control_rate_hz) + 16;
   std::string notes;
   if (spec.method == Method::Henav) {
-    if (spec.weights_path.empty())
-      notes = "no network weights: ran without predictions";
-    else
-      po.weights_path = spec.weights_path;
+    po.weights_path = spec.weights_path.empty() ? kDefaultWeights : spec.weights_path;
+    if (po.weights_path == kNoWeights) notes = "no network weights: ran without predictions";
   }
   po.max_queued_inputs = 4;
   Pipeline pipe(po);  // throws for unusable weights
@@ -147,7 +145,7 @@ TrialResult run_trial(const TrialSpec& spec) {
   std::vector<bool> use_row(static_cast<std::size_t>(cam_opt.intrinsics.height), false);
   {
     const int skip = std::max(1, po.map.pixel_skip), margin = std::max(0, po.map.depth_margin);
-    const bool network = !po.weights_path.empty();
+    const bool network = pipe.status().network_active;
     auto mark = [&](std::vector<bool>& use) {
       const int n = static_cast<int>(use.size());
       for (int i = margin; i < n - margin; i += skip) use[static_cast<std::size_t>(i)] = true;

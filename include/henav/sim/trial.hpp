@@ -46,7 +46,8 @@ struct HENAV_API TrialSpec {
   double camera_rate_hz = 30.0;
   double control_rate_hz = 100.0;   // setpoint / replanner update rate
   double tracking_noise_m = 0.0;    // stddev of seeded position noise added to each setpoint (0 = perfect)
-  std::string weights_path;         // network weights for Method::Henav (empty: none, runs without and says so)
+  std::string weights_path;         // network weights for Method::Henav: empty = the shipped model
+                                    // (PipelineOptions' "default"), "none" = without, or a .hnw path
   bool record_path = true;          // keep TrialResult::path (for pictures)
   // Ends the trial (failed, not timed out) when the planner has failed this many calls and never
   // produced a trajectory: a method that cannot plan from the start would otherwise replan at

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "henav/core/error.hpp"
+#include "henav/pipeline.hpp"
 #include "henav/sim/trial.hpp"
 #include "henav/sim/world_gen.hpp"
 
@@ -82,11 +83,26 @@ TEST(Trial, RoomWithTruthSensingReachesTheGoal) {
   expect_consistent(r, spec);
 }
 
+TEST(Trial, HenavRunsTheShippedModelByDefault) {
+  // No weights_path: the henav method loads models/lbscnet-robot-local.hnw (2 s of a trial).
+  TrialSpec spec;
+  spec.world = WorldKind::Room;
+  spec.seed = 2;
+  spec.method = Method::Henav;
+  spec.sensing = Sensing::Camera;
+  spec.timeout_s = 2.0;
+  const TrialResult r = run_trial(spec);
+  EXPECT_FALSE(r.collided) << r.message;
+  EXPECT_GT(r.ssc_ms_median, 0.0) << r.message;  // the network ran
+  EXPECT_EQ(r.message.find("no network weights"), std::string::npos) << r.message;
+}
+
 TEST(Trial, RoomWithCameraSensingReachesTheGoal) {
   TrialSpec spec;
   spec.world = WorldKind::Room;
   spec.seed = 2;
-  spec.method = Method::Henav;  // no weights: identical to ag, and says so
+  spec.method = Method::Henav;
+  spec.weights_path = kNoWeights;  // identical to ag, and says so
   spec.sensing = Sensing::Camera;
   const TrialResult r = run_trial(spec);
   EXPECT_TRUE(r.success) << r.message;
