@@ -33,19 +33,10 @@ if __package__ in (None, ""):
 
 from .data import IGNORE, SscDataset  # noqa: E402
 from .export import load_hnw  # noqa: E402
-from .sparse import voxelize  # noqa: E402
+from .make_fixture import occupancy_from_points  # noqa: E402  (what the C++ run_points uses)
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 import ssc_metrics  # noqa: E402
-
-
-def occupancy_from_points(points, cfg):
-    """Scale-1 voxelisation of the cloud, [1, X, Y, Z] (what the C++ run_points uses)."""
-    _, _, vox = voxelize([points], cfg, scales=(1.0,))
-    occ = torch.zeros(1, *cfg.grid)
-    c = vox[1.0]["coords"]
-    occ[0, c[:, 1], c[:, 2], c[:, 3]] = 1
-    return occ
 
 
 def predict(model, points, occupancy=None):
