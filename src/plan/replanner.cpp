@@ -285,16 +285,7 @@ struct Replanner::Impl {
     state = ReplanState::EmergencyStop;
   }
 
-  State state_from_trajectory(double now) const {
-    const Setpoint sp = traj.sample(now);
-    State s;
-    s.p = sp.p;
-    s.v = sp.v;
-    s.a = sp.a;
-    s.mode = sp.mode;
-    s.yaw = sp.yaw;
-    return s;
-  }
+  State state_from_trajectory(double now) const { return to_state(traj.sample(now)); }
 };
 
 Replanner::Replanner(const ReplannerParams& params) : impl_(std::make_unique<Impl>(checked(params), nullptr)) {}

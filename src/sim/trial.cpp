@@ -14,6 +14,7 @@
 #include "henav/plan/baselines.hpp"
 #include "henav/plan/energy.hpp"
 #include "henav/plan/replanner.hpp"
+#include "henav/sim/report.hpp"
 #include "henav/sim/rng.hpp"
 #include "henav/sim/world_gen.hpp"
 
@@ -22,14 +23,8 @@ namespace {
 
 bool finite_pos(double x) { return std::isfinite(x) && x > 0.0; }
 
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
+// report.hpp's percentile, 0 for no values (a record's times are 0 when nothing was timed).
+double quantile(const std::vector<double>& v, double q) { return v.empty() ? 0.0 : percentile(v, q); }
 
 std::string fmt(const char* f, double a) {
   char buf[64];
@@ -205,11 +200,8 @@ TrialResult run_trial(const TrialSpec& spec) {
       if (sp.mode == plan::Mode::Aerial) p.z() += spec.tracking_noise_m * noise.normal();
     }
     r.path_length_m += (p - odom.p).norm();
+    odom = plan::to_state(sp);
     odom.p = p;
-    odom.v = sp.v;
-    odom.a = sp.a;
-    odom.mode = sp.mode;
-    odom.yaw = sp.yaw;
     modes.push_back({tn, sp.mode});
     if (spec.record_path) r.path.push_back({tn, p, sp.yaw, sp.mode});
     end_t = tn;

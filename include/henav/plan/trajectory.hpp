@@ -42,6 +42,18 @@ struct Setpoint {
   Mode mode = Mode::Ground;
 };
 
+// The state of a robot that tracks s exactly (the replanner's start on its own trajectory;
+// perfect-tracking odometry in simulation).
+inline State to_state(const Setpoint& s) {
+  State o;
+  o.p = s.p;
+  o.v = s.v;
+  o.a = s.a;
+  o.mode = s.mode;
+  o.yaw = s.yaw;
+  return o;
+}
+
 struct TrajectoryYawOptions {
   double stopped_speed = 0.05;        // m/s: slower ground motion holds the heading
   double look_ahead_s = 1.0;          // s (EGO time_forward)

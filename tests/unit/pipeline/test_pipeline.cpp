@@ -22,15 +22,6 @@ namespace {
 
 using V3 = Eigen::Vector3d;
 
-plan::State odom_of(const plan::Setpoint& s) {
-  plan::State o;
-  o.p = s.p;
-  o.v = s.v;
-  o.a = s.a;
-  o.mode = s.mode;
-  o.yaw = s.yaw;
-  return o;
-}
 
 // The nearest floor spot to p (scanning y, then x) where a 1 m box fits.
 V3 free_spot(const sim::World& w, const V3& p) {
@@ -253,7 +244,7 @@ SteppedRun run_stepped(const Scene& s, const PipelineOptions& base, double t_max
     p.set_odometry(odom, t);
     p.step(t);
     const plan::Setpoint sp = p.setpoint(t + 0.01);
-    odom = odom_of(sp);
+    odom = plan::to_state(sp);
     r.path.push_back(sp.p);
     r.t = t + 0.01;
     if (s.world.collides(o.body, Pose::from_xyz_yaw(sp.p, sp.yaw))) {
@@ -356,9 +347,9 @@ TEST(Pipeline, ThreadedModeReachesTheGoalInScaledRealTime) {
     const plan::Setpoint sp = p.setpoint(t);
     {
       std::lock_guard<std::mutex> lk(pose_m);
-      odom = odom_of(sp);
+      odom = plan::to_state(sp);
     }
-    p.set_odometry(odom_of(sp), t);
+    p.set_odometry(plan::to_state(sp), t);
     last = sp.p;
     if (s.world.collides(o.body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
     if ((sp.p - s.goal).norm() <= 0.3) {
@@ -481,7 +472,7 @@ TEST(Pipeline, ConcurrentSensorOdometryGoalAndSetpointCalls) {
     while (!go) std::this_thread::yield();
     while (!done) {
       const plan::Setpoint sp = p.setpoint(p.now());
-      plan::State s = odom_of(sp);
+      plan::State s = plan::to_state(sp);
       s.p.z() = 0.1;
       p.set_odometry(s, p.now());
       ++odoms;

@@ -252,11 +252,7 @@ TEST(Baselines, RunInTheReplannerToTheGoal) {
     for (; t < 30.0 && !rp.goal_reached(); t += 0.01) {
       rp.update(t, odom, *grid);
       const Setpoint sp = rp.setpoint(t);
-      odom.p = sp.p;
-      odom.v = sp.v;
-      odom.a = sp.a;
-      odom.mode = sp.mode;
-      odom.yaw = sp.yaw;
+      odom = to_state(sp);
       collided |= world.collides(RobotBody{}, Pose::from_xyz_yaw(sp.p, sp.yaw));
     }
     EXPECT_TRUE(rp.goal_reached()) << "after " << t << " s, state " << to_string(rp.state());

@@ -14,15 +14,6 @@ namespace {
 
 using V3 = Eigen::Vector3d;
 
-State odom_of(const Setpoint& s) {
-  State o;
-  o.p = s.p;
-  o.v = s.v;
-  o.a = s.a;
-  o.mode = s.mode;
-  o.yaw = s.yaw;
-  return o;
-}
 
 TEST(Replanner, ParamsAndBadInputs) {
   ReplannerParams p;
@@ -72,7 +63,7 @@ TEST(Replanner, ReachesTheGoalAcrossTheRoomWithPerfectTracking) {
     ASSERT_NE(step.state, ReplanState::EmergencyStop) << step.message;
     const Setpoint sp = rp.setpoint(t + 0.02);
     if (!collided && s.world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
-    odom = odom_of(sp);  // perfect tracking
+    odom = to_state(sp);  // perfect tracking
   }
   EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state());
   EXPECT_FALSE(collided);
@@ -116,7 +107,7 @@ TEST(Replanner, EscapesAStartTheInflatedMapCovers) {
     rp.update(t, odom, *grid);
     const Setpoint sp = rp.setpoint(t + 0.02);
     if (!collided && world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
-    odom = odom_of(sp);
+    odom = to_state(sp);
   }
   EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state());
   EXPECT_FALSE(collided);
@@ -139,7 +130,7 @@ TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
   double t = 0.0;
   for (; t < 1.0; t += 0.02) {
     rp.update(t, odom, *empty);
-    odom = odom_of(rp.setpoint(t + 0.02));
+    odom = to_state(rp.setpoint(t + 0.02));
   }
   ASSERT_EQ(rp.state(), ReplanState::ExecTraj);
   ASSERT_GT(odom.v.norm(), 0.3);
