@@ -1,4 +1,4 @@
-// Preprocess benchmarks: voxelization (sort vs bitmap), the VFE MLP and the BEV projection, on a
+// Preprocess benchmarks: voxelization (reference vs fast), the VFE MLP and the BEV projection, on a
 // synthetic cloud of ~120 k points (about half inside the SemanticKITTI volume, as in
 // perf-baselines §2e). Buffers prepared once; inputs not rotated.
 #include <benchmark/benchmark.h>
@@ -36,7 +36,7 @@ void BM_Voxelize(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(pts.size() / 4));
   state.counters["kept"] = static_cast<double>(v.result().kept.size());
   state.counters["M1"] = static_cast<double>(v.result().scales[1].voxels.size());
-  state.SetLabel(ctx.force_reference ? "sort (reference)" : "bitmap+popcount");
+  state.SetLabel(ctx.force_reference ? "sort (reference)" : ctx.isa() == Isa::Avx512 ? "one division, bitmap (avx512)" : "one division, bitmap");
 }
 BENCHMARK(BM_Voxelize)->ArgNames({"ref"})->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -74,7 +74,7 @@ void BM_VoxelFeatureEncoder(benchmark::State& state) {
     benchmark::DoNotOptimize(out.data());
   }
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(vox.kept.size()));
-  state.SetLabel(ctx.force_reference ? "reference loops" : "eigen");
+  state.SetLabel(ctx.force_reference ? "reference loops" : ctx.isa() == Isa::Avx512 ? "chunked (avx512 linears)" : "chunked (eigen)");
 }
 BENCHMARK(BM_VoxelFeatureEncoder)->ArgNames({"ref"})->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -7,7 +7,6 @@ list(APPEND HENAV_SSC_SOURCES
   graph_lbscnet_api.cpp)
 
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  list(APPEND HENAV_SSC_SOURCES kernels/avx512/linear_f32_avx512.cpp)
-  henav_ssc_isa_sources(avx512 kernels/avx512/linear_f32_avx512.cpp)
+  # kernels/avx512/linear_f32_avx512.cpp (SGFE's linears) is listed in sparse.cmake
   set_property(SOURCE graph_sgfe.cpp APPEND PROPERTY COMPILE_DEFINITIONS HENAV_SSC_X86_KERNELS=1)
 endif()

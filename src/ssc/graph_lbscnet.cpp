@@ -9,6 +9,9 @@
 #include <cstring>
 #include <limits>
 #include <string>
+#if defined(HENAV_HAVE_OPENMP)
+#include <omp.h>
+#endif
 
 #include "graph_lbscnet_impl.hpp"
 #include "henav/core/error.hpp"
@@ -20,6 +23,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+int thread_id() noexcept {
+#if defined(HENAV_HAVE_OPENMP)
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
 }
 
 Shape s2(int c, int h, int w) { return Shape{1, c, 1, h, w}; }
@@ -306,6 +317,8 @@ void LbscnetGraph::prepare_dense() {
   const auto Cc = cfg.com_channels;
   voxelizer_->prepare(ctx, opt.max_points);
   vfe_->prepare(ctx, opt.max_points);
+  merged_.reserve(opt.max_points);  // voxels never outnumber points
+  slab_.assign(static_cast<std::size_t>(std::max(1, ctx.threads)) * static_cast<std::size_t>(X) * static_cast<std::size_t>(Z), 0);
   prof.reserve(256);
 
   plan_ = ArenaPlan();
@@ -535,10 +548,18 @@ void LbscnetGraph::run_sparse(const float* pts4, std::size_t n) {
     const VoxelScale& cur = vx.scales[static_cast<std::size_t>(si[b])];
     const VoxelScale& nxt = vx.scales[static_cast<std::size_t>(si[b + 1])];
     const std::size_t mn = static_cast<std::size_t>(coords_[b + 1]->size()), c2 = 2 * static_cast<std::size_t>(C);
+    // (max is idempotent: a point whose (voxel, next voxel) pair was already merged adds
+    // nothing, and the points of one voxel almost always share the next voxel, so this runs
+    // about once per voxel instead of once per point)
     feat_[b + 1].assign(mn * c2, -std::numeric_limits<float>::infinity());
+    merged_.assign(static_cast<std::size_t>(cs->size()), -1);
     for (std::size_t i = 0; i < kept; ++i) {
-      const float* o = sgo_.data() + static_cast<std::size_t>(cur.point_voxel[i]) * c2;
-      float* f = feat_[b + 1].data() + static_cast<std::size_t>(nxt.point_voxel[i]) * c2;
+      const std::int32_t v = cur.point_voxel[i], w = nxt.point_voxel[i];
+      std::int32_t& first = merged_[static_cast<std::size_t>(v)];
+      if (first == w) continue;
+      if (first < 0) first = w;
+      const float* o = sgo_.data() + static_cast<std::size_t>(v) * c2;
+      float* f = feat_[b + 1].data() + static_cast<std::size_t>(w) * c2;
       for (std::size_t c = 0; c < c2; ++c) f[c] = std::max(f[c], o[c]);
     }
     keep_sparse(b == 0 ? "sgfe1" : b == 1 ? "sgfe2" : "sgfe3", *coords_[b + 1], feat_[b + 1].data(),
@@ -563,17 +584,26 @@ void LbscnetGraph::run_dense() {
     const std::uint8_t* occ = occ_in.data();
     const std::int64_t cs = xin_.cstride();
     float* xi = xin_.data();
+    // One y row at a time: its [x][z] columns are read once into a small slab, then written out
+    // as contiguous x rows of every z plane (writing z-strided instead hits one cache set: the
+    // planes are a multiple of 4 KiB apart).
 #pragma omp parallel for schedule(static) num_threads(th) if (th > 1)
-    for (int y = 0; y < Y; ++y)
+    for (int y = 0; y < Y; ++y) {
+      std::uint8_t* slab = slab_.data() + static_cast<std::size_t>(thread_id()) * static_cast<std::size_t>(X * Z);
       for (int x = 0; x < X; ++x) {
         const std::uint8_t* col = occ + (static_cast<std::size_t>(x) * static_cast<std::size_t>(Y) + static_cast<std::size_t>(y)) * static_cast<std::size_t>(Z);
         float* px = xi + (static_cast<std::int64_t>(y) * X + x) * kChannelBlock;
+        std::uint8_t* sx = slab + static_cast<std::size_t>(x) * static_cast<std::size_t>(Z);
         for (int z = 0; z < Z; ++z) {
-          const float v = col[z] ? 1.0f : 0.0f;
-          o3[(static_cast<std::int64_t>(z) * Y + y) * X + x] = v;
-          px[(z / kChannelBlock) * cs + z % kChannelBlock] = v;
+          sx[z] = col[z];
+          px[(z / kChannelBlock) * cs + z % kChannelBlock] = col[z] ? 1.0f : 0.0f;
         }
       }
+      for (int z = 0; z < Z; ++z) {
+        float* row = o3 + (static_cast<std::int64_t>(z) * Y + y) * X;
+        for (int x = 0; x < X; ++x) row[x] = slab[static_cast<std::size_t>(x) * static_cast<std::size_t>(Z) + static_cast<std::size_t>(z)] ? 1.0f : 0.0f;
+      }
+    }
     plain_to_blocked(bevplain_[0].data(), xin_.channel_slice(Z, S), th);
     for (int k = 1; k <= 3; ++k) plain_to_blocked(bevplain_[k].data(), sem_[k - 1], th);
   });

@@ -74,6 +74,8 @@ class LbscnetGraph {
   std::vector<BevProjection> bevproj_;               // 0: voxel features, 1..3: SGFE outputs
   RulebookCache rulebooks_;
   std::vector<float> pts_, voxel_cloud_, feat_[4], t1_, t2_, t3_, sgo_;
+  std::vector<std::uint8_t> slab_;  // per thread: one y row of the occupancy, [x][z]
+  std::vector<std::int32_t> merged_;  // per voxel: the next-scale voxel its row was first merged into
   std::shared_ptr<const CoordSet> coords_[4];        // scales 1, 2, 4, 8
   double vox_ms_ = 0;
 

@@ -103,9 +103,11 @@ void ActivationOp::run() const noexcept {
           for (std::int64_t i = 0; i < plane; ++i) dst[i] = 1.0f / (1.0f + std::exp(-src[i]));
           break;
       }
-    } else {  // last, partial block: padding lanes stay zero
-      for (std::int64_t i = 0; i < plane; ++i)
-        dst[i] = (i % stride) < nl ? apply_activation(a, src[i]) : 0.0f;
+    } else {  // last, partial block: padding lanes stay zero (per pixel: no modulo per element)
+      for (std::int64_t i = 0; i < plane; i += stride) {
+        for (int l = 0; l < nl; ++l) dst[i + l] = apply_activation(a, src[i + l]);
+        for (std::int64_t l = nl; l < stride; ++l) dst[i + l] = 0.0f;
+      }
     }
   });
 }

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iterator>
 #include <random>
+#include <string>
 
 #include "henav/core/error.hpp"
 #include "henav/ssc/ops/vfe.hpp"
@@ -144,4 +146,69 @@ TEST(Vfe, EncoderMatchesNaivePerPointModel) {
   VfeWeights bad = w;
   bad.proj.bias = nullptr;
   EXPECT_THROW(VoxelFeatureEncoder{bad}, henav::Error);
+}
+
+// The chunked fast path (AVX-512 linears where the CPU has them, else Eigen; 1 and 2 threads)
+// against the reference loops (relative 1e-4, as the encoder test), over seeded widths, cloud sizes around the 8-row tile and the
+// 128-point chunk, and both point-feature grids.
+TEST(Vfe, FastPathMatchesReferenceOnSeededShapes) {
+  const unsigned seed = test_seed();
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed);
+  const int widths[][2] = {{16, 32}, {16, 16}, {8, 4}, {5, 17}, {24, 48}};
+  const std::size_t sizes[] = {1, 7, 9, 127, 128, 129, 700, 4000};
+  for (int shape = 0; shape < 16; ++shape) {
+    const int H = widths[shape % 5][0], S = widths[shape % 5][1];
+    const Lin l05 = make_lin(rng, H, 10), w05 = make_lin(rng, H, 6), l1 = make_lin(rng, H, 10), w1 = make_lin(rng, H, 6),
+              mp = make_lin(rng, S, 6), pr = make_lin(rng, S, 4 * H), fu = make_lin(rng, S, S);
+    VfeWeights w;
+    w.linear[0] = {l05.w.data(), l05.b.data()};
+    w.weight_linear[0] = {w05.w.data(), w05.b.data()};
+    w.linear[1] = {l1.w.data(), l1.b.data()};
+    w.weight_linear[1] = {w1.w.data(), w1.b.data()};
+    w.mean_proj = {mp.w.data(), mp.b.data()};
+    w.proj = {pr.w.data(), pr.b.data()};
+    w.fusion = {fu.w.data(), fu.b.data()};
+    w.hidden = H;
+    w.out_channels = S;
+    const float centre = shape % 2 ? 0.1f : 0.2f;
+    VoxelizeParams p;
+    p.lim_min = {0.0f, -4.8f, -0.2f};
+    p.lim_max = {6.4f, 4.8f, 3.0f};
+    p.size = {64, 96, 32};
+    p.scales = shape % 3 ? std::vector<float>{0.5f, 1.0f, 2.0f} : std::vector<float>{1.0f, 0.5f};
+    const std::size_t n = sizes[static_cast<std::size_t>(shape) % std::size(sizes)];
+    // clustered cloud: a few points per voxel, like a scan
+    std::uniform_real_distribution<float> ux(0.1f, 6.3f), uy(-4.7f, 4.7f), uz(-0.1f, 2.9f), ur(0.0f, 1.0f), j(-0.04f, 0.04f);
+    std::vector<float> pts;
+    while (pts.size() < 4 * n) {
+      const float x = ux(rng), y = uy(rng), z = uz(rng);
+      for (int k = 0; k < 5 && pts.size() < 4 * n; ++k) pts.insert(pts.end(), {x + j(rng), y + j(rng), z + j(rng), ur(rng)});
+    }
+    Voxelizer vz(p);
+    const Voxelization& vox = vz.run(pts.data(), n);
+    const int s1 = vz.scale_index(1.0f);
+    const std::size_t m1 = vox.scales[static_cast<std::size_t>(s1)].voxels.size();
+    Context ref;
+    ref.force_reference = true;
+    VoxelFeatureEncoder er(w, centre);
+    er.prepare(ref, n);
+    std::vector<float> expect(m1 * static_cast<std::size_t>(S));
+    er.run(pts.data(), vox, p, expect.data());
+    for (int threads : {1, 2})
+      for (Isa isa : {Isa::Avx512, Isa::Scalar}) {
+        Context ctx;
+        ctx.threads = threads;
+        ctx.max_isa = isa;
+        VoxelFeatureEncoder ef(w, centre);
+        ef.prepare(ctx, shape % 4 == 3 ? 0 : n);  // also unprepared: buffers grow in run()
+        std::vector<float> out(expect.size());
+        for (int rep = 0; rep < 2; ++rep) ef.run(pts.data(), vox, p, out.data());  // buffers reused
+        double worst = 0;
+        for (std::size_t i = 0; i < out.size(); ++i)
+          worst = std::max(worst, std::fabs(static_cast<double>(out[i]) - expect[i]) / (1.0 + std::fabs(expect[i])));
+        EXPECT_LE(worst, 1e-4) << "shape " << shape << " H " << H << " S " << S << " n " << n << " threads " << threads
+                               << " isa " << to_string(isa);
+      }
+  }
 }

@@ -5,7 +5,9 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <iterator>
 #include <random>
+#include <string>
 
 #include "henav/core/error.hpp"
 #include "henav/ssc/ops/voxelize.hpp"
@@ -151,4 +153,105 @@ TEST(Voxelize, MatchesNaiveUniqueOnRandomClouds) {
   v.run(pts.data(), pts.size() / 4);
   const Voxelization c = v.run(pts.data(), pts.size() / 4);
   EXPECT_EQ(c.scales[1].voxels, b.scales[1].voxels);
+}
+
+namespace {
+// One voxelisation with the given context (reference, or the fast path capped at an ISA).
+Voxelization run_ctx(const VoxelizeParams& p, const std::vector<float>& pts, const Context& ctx, std::size_t prep) {
+  Voxelizer v(p);
+  v.prepare(ctx, prep);
+  return v.run(pts.data(), pts.size() / 4);
+}
+
+void expect_same(const Voxelization& a, const Voxelization& b, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_EQ(a.kept, b.kept);
+  EXPECT_EQ(a.dropped, b.dropped);
+  ASSERT_EQ(a.scales.size(), b.scales.size());
+  for (std::size_t s = 0; s < a.scales.size(); ++s) {
+    EXPECT_EQ(a.scales[s].voxels, b.scales[s].voxels) << "scale " << a.scales[s].scale;
+    EXPECT_EQ(a.scales[s].point_voxel, b.scales[s].point_voxel) << "scale " << a.scales[s].scale;
+  }
+}
+}  // namespace
+
+// The fast paths (AVX-512 where the CPU has it, and the portable one) against the reference on
+// many seeded shapes: grids, limits that are not binary fractions, scale lists, crop margins,
+// cloud sizes around the 16-point step (0, 1, 15, 16, 17, ...), points on voxel faces, on and just
+// inside the limits, and far outside.
+TEST(Voxelize, FastPathsMatchReferenceOnSeededShapes) {
+  const unsigned seed = test_seed();
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed);
+  const std::vector<std::vector<float>> scale_sets = {
+      {0.5f, 1.0f, 2.0f, 4.0f, 8.0f}, {1.0f}, {0.5f, 1.0f, 2.0f, 4.0f, 6.0f, 8.0f}, {8.0f, 1.0f, 0.5f}, {3.0f, 1.5f}};
+  const std::size_t sizes[] = {0, 1, 15, 16, 17, 31, 100, 1000, 5003};
+  Context ref;
+  ref.force_reference = true;
+  Context fast;  // best ISA of this CPU
+  Context portable;
+  portable.max_isa = Isa::Scalar;
+  for (int shape = 0; shape < 40; ++shape) {
+    VoxelizeParams p;
+    std::uniform_int_distribution<int> dim(1, 90);
+    std::uniform_real_distribution<float> lo(-30.0f, 10.0f), vs(0.02f, 0.4f);
+    for (std::size_t a = 0; a < 3; ++a) {
+      p.size[a] = shape % 7 == 0 && a == 2 ? 1 : dim(rng);
+      p.lim_min[a] = shape % 5 == 0 ? 0.0f : lo(rng);
+      p.lim_max[a] = p.lim_min[a] + vs(rng) * static_cast<float>(p.size[a]);
+    }
+    p.crop_margin = shape % 4 == 0 ? 0.0f : shape % 4 == 1 ? 1e-4f : 0.05f;
+    p.scales = scale_sets[static_cast<std::size_t>(shape) % scale_sets.size()];
+    if (!p.validate()) continue;  // a scale too coarse for this grid
+    const std::size_t n = sizes[static_cast<std::size_t>(shape) % std::size(sizes)] + static_cast<std::size_t>(shape);
+    std::vector<float> pts;
+    std::uniform_real_distribution<float> u(-0.1f, 1.1f), r(0.0f, 1.0f);
+    for (std::size_t i = 0; i < n; ++i) {
+      float q[3];
+      for (std::size_t a = 0; a < 3; ++a) {
+        const float span = p.lim_max[a] - p.lim_min[a];
+        switch ((i + a) % 9) {
+          case 0:  // on a scale-1 voxel face
+            q[a] = p.lim_min[a] + span * static_cast<float>(rng() % static_cast<unsigned>(p.size[a] + 1)) /
+                                      static_cast<float>(p.size[a]);
+            break;
+          case 1: q[a] = (i & 1) ? p.lim_min[a] : p.lim_max[a]; break;         // on a limit
+          case 2: q[a] = std::nextafter(p.lim_max[a], -1e30f); break;          // just inside the top
+          case 3: q[a] = (i & 2) ? 1e30f : -3e29f; break;                      // far outside
+          default: q[a] = p.lim_min[a] + span * u(rng);
+        }
+      }
+      if (i % 13 == 5)  // clusters: several points per voxel
+        for (std::size_t a = 0; a < 3; ++a) q[a] = pts.size() >= 4 ? pts[pts.size() - 4 + a] : q[a];
+      pts.insert(pts.end(), {q[0], q[1], q[2], r(rng)});
+    }
+    const std::string what = "shape " + std::to_string(shape) + ", " + std::to_string(n) + " points";
+    const Voxelization a = run_ctx(p, pts, ref, n);
+    expect_same(a, run_ctx(p, pts, fast, n), what + ", fast");
+    expect_same(a, run_ctx(p, pts, portable, n), what + ", portable");
+    expect_same(a, run_ctx(p, pts, fast, 0), what + ", fast, unprepared");
+  }
+}
+
+// One Voxelizer over a sequence of different clouds (bitmaps, keys and buffers reused) gives
+// what a fresh reference run gives for each.
+TEST(Voxelize, FastPathReusedAcrossFramesMatchesReference) {
+  std::mt19937 rng(test_seed() + 1);
+  VoxelizeParams p;
+  p.lim_min = {0.0f, -4.8f, -0.2f};  // the robot-local volume
+  p.lim_max = {6.4f, 4.8f, 3.0f};
+  p.size = {64, 96, 32};
+  Context ctx;
+  Voxelizer v(p);
+  v.prepare(ctx, 4000);
+  Context ref;
+  ref.force_reference = true;
+  for (int frame = 0; frame < 6; ++frame) {
+    std::uniform_real_distribution<float> ux(-1.0f, 7.0f), uy(-5.0f, 5.0f), uz(-0.5f, 3.5f);
+    std::vector<float> pts;
+    const std::size_t n = 1000 + 2000 * static_cast<std::size_t>(frame % 3);  // 5000 exceeds the prepared size
+    for (std::size_t i = 0; i < n; ++i) pts.insert(pts.end(), {ux(rng), uy(rng), uz(rng), 0.5f});
+    const Voxelization& b = v.run(pts.data(), n);
+    expect_same(run_ctx(p, pts, ref, n), b, "frame " + std::to_string(frame));
+  }
 }

@@ -1,6 +1,7 @@
 #pragma once
 // Internal kernel entry points of the sparse ops (no stability promise). Names follow
 // <op>_<dtype>_<isa>[_<variant>].
+#include <cstddef>
 #include <cstdint>
 
 #include "henav/ssc/rulebook.hpp"
@@ -35,6 +36,31 @@ void subm_conv3d_f32_avx512(const SubmConvArgs& a, int threads) noexcept;
 // AVX-512 CPUs only.
 void linear_rows_f32_avx512(const float* x, std::int64_t ldx, int in, const float* wt, const float* b, int out,
                             float* y, std::int64_t ldy, std::int64_t rows, int act) noexcept;
+
+// Voxelizer fast path (include/henav/ssc/ops/voxelize.hpp). Per input point: crop test
+// lo < p < hi, t = (p - lim_min) / span written to t (x | y | z blocks of n floats); per scale
+// q = trunc(t * g), inside when t * g >= 0 and q < dim, key (qx * dim_y + qy) * dim_z + qz. Points
+// inside every scale go to `kept` (ascending input index) with their keys in keys[s]; returns
+// how many. Identical to the reference's per-scale float formula.
+inline constexpr int kVoxelizeMaxFastScales = 8;
+struct VoxelizeKeyArgs {
+  float lo[3], hi[3], lim_min[3], span[3];
+  struct Scale {
+    float g[3];
+    std::uint32_t dim[3];
+  } scale[kVoxelizeMaxFastScales];
+  int scales = 0;
+};
+std::size_t voxelize_keys_f32_portable(const VoxelizeKeyArgs& a, const float* points, std::size_t n, float* t,
+                                       std::int32_t* kept, std::uint32_t* const* keys) noexcept;
+// AVX-512 CPUs only.
+std::size_t voxelize_keys_f32_avx512(const VoxelizeKeyArgs& a, const float* points, std::size_t n, float* t,
+                                     std::int32_t* kept, std::uint32_t* const* keys) noexcept;
+// Bitmap ranks with the POPCNT instruction (AVX-512 CPUs only): ranks[w] = set bits before word
+// w (returns the total); rows[i] = set bits before key i.
+std::uint32_t bitmap_ranks_popcnt(const std::uint64_t* bits, std::size_t words, std::uint32_t* ranks) noexcept;
+void bitmap_rows_popcnt(const std::uint32_t* keys, std::size_t n, const std::uint64_t* bits, const std::uint32_t* ranks,
+                        std::int32_t* rows) noexcept;
 
 }  // namespace henav::ssc::detail
 

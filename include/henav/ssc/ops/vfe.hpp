@@ -40,12 +40,16 @@ inline constexpr int kVfeOutChannels = 32;
 HENAV_API void compute_point_features(const float* points, const Voxelization& vox, int scale_index,
                                       const VoxelizeParams& params, float centre_voxel_size, float* out);
 
+// Hot class: run() allocates nothing once prepare() sized its buffers for the cloud (it grows
+// them otherwise). The default path runs on chunks of points, with ctx.threads threads and the
+// AVX-512 linear kernel where the CPU has it; ctx.force_reference selects plain loops.
 class HENAV_API VoxelFeatureEncoder {
  public:
   // Copies the weights; throws henav::Error(InvalidArgument) naming a null tensor.
   explicit VoxelFeatureEncoder(const VfeWeights& weights, float centre_voxel_size = 0.2f);
 
-  // Sizes point buffers for up to max_points kept points (run() grows them otherwise).
+  // Sizes point buffers for up to max_points kept points (run() grows them otherwise) and takes
+  // the thread count, ISA and reference choice from ctx (the defaults without it: 1 thread, fast).
   void prepare(const Context& ctx, std::size_t max_points);
 
   // Needs scales 0.5 and 1 in `vox` (throws henav::Error(InvalidArgument) otherwise). Writes
@@ -53,12 +57,22 @@ class HENAV_API VoxelFeatureEncoder {
   void run(const float* points, const Voxelization& vox, const VoxelizeParams& params, float* out);
 
  private:
+  void run_reference(const float* points, const Voxelization& vox, const VoxelizeParams& params, const int si[2],
+                     float* out);
+  void run_fast(const float* points, const Voxelization& vox, const VoxelizeParams& params, const int si[2],
+                float* out);
+  std::size_t scratch_per_thread() const noexcept;
+
   std::vector<float> w_[7];  // lin0.5, wlin0.5, lin1, wlin1, mean_proj, proj, fusion (weights)
   std::vector<float> b_[7];
+  std::vector<float> wt_[7];  // the same transposed, [in][out]
   int in_[7] = {}, out_[7] = {};
   float centre_ = 0.2f;
-  bool reference_ = false;
-  std::vector<float> feat_[2], vfe_, tmp_a_, tmp_b_, vmax_;
+  bool reference_ = false, avx512_ = false;
+  int threads_ = 1;
+  std::vector<float> feat_[2], vfe_, tmp_a_, tmp_b_, vmax_;  // reference
+  std::vector<float> proj_h_, proj_h_t_, proj_v_[2], proj_v_t_[2];  // proj split: [h_0.5, h_1] | vmax_0.5 | vmax_1
+  std::vector<float> h_, g_, mean_[2], cnt_[2], vmax_s_[2], vproj_[2], scratch_;  // fast path
 };
 
 }  // namespace henav::ssc

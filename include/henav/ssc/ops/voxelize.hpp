@@ -50,8 +50,10 @@ class HENAV_API Voxelizer {
 
   // points: n rows of (x, y, z, r). Throws henav::Error(InvalidInput) naming the first point with
   // a NaN or infinite value (before any output is written). Clouds above the prepared size still
-  // work but allocate. The reference path (ctx.force_reference) sorts keys; the default path
-  // marks a bitmap over the grid and ranks it with popcounts.
+  // work but allocate. The reference path (ctx.force_reference) quantises per scale and sorts
+  // keys; the default path divides once per point and axis, marks a bitmap over each grid and
+  // ranks it with popcounts (grids over 2^32 voxels use the reference). Both give identical
+  // results. Hot class: run() allocates nothing for clouds up to the prepared size.
   const Voxelization& run(const float* points, std::size_t n);
 
   const Voxelization& result() const noexcept { return result_; }
@@ -60,13 +62,23 @@ class HENAV_API Voxelizer {
   int scale_index(float scale) const noexcept;
 
  private:
+  void run_reference(const float* points, std::size_t n);
+  void run_fast(const float* points, std::size_t n);
+
   VoxelizeParams params_;
   bool reference_ = false;
+  bool fast_ = true;  // every grid fits 32-bit keys, at most 8 scales
+  bool avx512_ = false;
   Voxelization result_;
-  std::vector<std::uint64_t> keys_;  // per kept point, current scale
+  // reference: 64-bit keys of the current scale and the sort buffer
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::pair<std::uint64_t, std::int32_t>> sort_buf_;
+  // fast: normalised positions (x | y | z, per input point), 32-bit keys per scale, one bitmap
+  // per scale and the word ranks
+  std::vector<float> t_;
+  std::vector<std::vector<std::uint32_t>> keys32_;
   std::vector<std::vector<std::uint64_t>> bitmaps_;
   std::vector<std::uint32_t> ranks_;
-  std::vector<std::pair<std::uint64_t, std::int32_t>> sort_buf_;
 };
 
 }  // namespace henav::ssc

@@ -85,6 +85,8 @@ inline void row_tile(const float* x, std::int64_t ldx, int in, const float* wt, 
 void linear_rows_f32_avx512(const float* x, std::int64_t ldx, int in, const float* wt, const float* b, int out,
                             float* y, std::int64_t ldy, std::int64_t rows, int act) noexcept {
   std::int64_t r = 0;
+  if (out <= 16)  // one 16-lane block: 8 rows give 8 independent FMA chains (both ports busy)
+    for (; r + 8 <= rows; r += 8) tile<1, 8>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, 0, act);
   for (; r + 4 <= rows; r += 4) row_tile<4>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, act);
   for (; r < rows; ++r) row_tile<1>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, act);
 }
