@@ -102,6 +102,10 @@ Status HybridAStarParams::validate() const {
   if (!finite_pos(resolution)) return fail("resolution", "must be finite and > 0");
   if (!finite_pos(time_resolution)) return fail("time_resolution", "must be finite and > 0");
   if (!(std::isfinite(lambda_heu) && lambda_heu >= 0.0)) return fail("lambda_heu", "must be finite and >= 0");
+  if (!(std::isfinite(escalation_factor) && escalation_factor >= 1.0))
+    return fail("escalation_factor", "must be finite and >= 1");
+  if (!(std::isfinite(max_lambda_heu) && max_lambda_heu >= lambda_heu))
+    return fail("max_lambda_heu", "must be finite and >= lambda_heu");
   if (!(std::isfinite(tie_breaker) && tie_breaker >= 0.0)) return fail("tie_breaker", "must be finite and >= 0");
   if (!finite_pos(w_time)) return fail("w_time", "must be finite and > 0");
   if (!finite_pos(horizon)) return fail("horizon", "must be finite and > 0");
@@ -243,6 +247,7 @@ struct HybridAStar::Impl {
     double yaw = kNaN;  // ground heading; NaN = free (unknown at rest)
     double t = 0.0;
     double g = 0.0, f = 0.0, pen = 0.0;
+    double h_obvp = 0.0, h_switch = 0.0;  // unweighted heuristic parts: f = g + lambda * h_obvp + h_switch
     int parent = -1;
     Mode mode = Mode::Ground;
     NodeState state = NodeState::Open;
@@ -287,6 +292,7 @@ struct HybridAStar::Impl {
   Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
   bool goal_beyond_horizon = false;
   double rho_h = 10.0;
+  double lambda = 2.0;  // current heuristic weight
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
   double sample_spacing = 0.02;
   SearchStats* stats = nullptr;
@@ -403,12 +409,13 @@ struct HybridAStar::Impl {
 
   // ---- heuristic ----
 
-  double heuristic(const Eigen::Vector3d& p, const Eigen::Vector3d& v, Mode mode) const {
-    const double j = detail::obvp_cost(p, v, goal, Eigen::Vector3d::Zero(), rho_h, vmax).cost;
-    double h = params.lambda_heu * (1.0 + params.tie_breaker) * j;
-    if (!params.tabv_compat && mode != goal_mode)
-      h += params.w_energy * params.energy.switch_energy(mode, goal_mode) / params.energy.drive_power_w;
-    return h;
+  // Sets n.h_obvp, n.h_switch and n.f from n.g, n.p, n.v, n.mode.
+  void set_heuristic(Node& n) const {
+    n.h_obvp = (1.0 + params.tie_breaker) * detail::obvp_cost(n.p, n.v, goal, Eigen::Vector3d::Zero(), rho_h, vmax).cost;
+    n.h_switch = 0.0;
+    if (!params.tabv_compat && n.mode != goal_mode)
+      n.h_switch = params.w_energy * params.energy.switch_energy(n.mode, goal_mode) / params.energy.drive_power_w;
+    n.f = n.g + lambda * n.h_obvp + n.h_switch;
   }
 
   // ---- expansion ----
@@ -508,9 +515,9 @@ struct HybridAStar::Impl {
     n.t = t_child;
     n.g = ec.g;
     n.pen = ec.penalty;
-    n.f = ec.g + heuristic(end.p, end.v, child_mode);
     n.parent = cur_idx;
     n.mode = child_mode;
+    set_heuristic(n);
     n.state = NodeState::Open;
     n.verified = verified;
     n.prim = prim;
@@ -769,14 +776,11 @@ struct HybridAStar::Impl {
     vmax = pb.limits.max_vel;
     amax = pb.limits.max_acc;
     rho_h = params.tabv_compat ? params.w_time : params.w_time + params.w_energy;  // ground power is the cheapest
-    ++gen;
-    if (gen == 0) {  // wrapped: stale stamps could alias
-      for (auto& s : table) s.gen = 0;
-      gen = 1;
-    }
     used = 0;
     pool_full = false;
     heap.clear();
+    lambda = params.lambda_heu;
+    res.stats.lambda_heu = lambda;
 
     // Body clearance (see point_free).
     {
@@ -841,11 +845,17 @@ struct HybridAStar::Impl {
     if (b.contains(goal) && !point_free(goal))
       return done(PlanStatus::GoalInCollision, "the robot body at the goal overlaps the inflated map");
 
-    // Root.
-    const Key root_key = key_of(st.p, st.mode, 0.0);
-    const int root = allocate(root_key);
-    if (root < 0) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
-    {
+    // Root. A fresh search (pool, table and open set emptied) at the current weight.
+    int root = -1;
+    auto seed_root = [&]() {
+      if (++gen == 0) {  // wrapped: stale stamps could alias
+        for (auto& slot : table) slot.gen = 0;
+        gen = 1;
+      }
+      used = 0;
+      heap.clear();
+      root = allocate(key_of(st.p, st.mode, 0.0));
+      if (root < 0) return false;
       Node& n = nodes[static_cast<std::size_t>(root)];
       n.p = st.p;
       n.v = st.v;
@@ -859,9 +869,12 @@ struct HybridAStar::Impl {
       const detail::EdgeCost ec = detail::edge_cost(params, 0.0, 0.0, st.mode, st.mode, st.p.z() - ground_z, 0.0, 0.0);
       n.g = ec.g;
       n.pen = ec.penalty;
-      n.f = n.g + heuristic(n.p, n.v, n.mode);
+      set_heuristic(n);
       push(root);
-    }
+      return true;
+    };
+    if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
+    std::size_t next_escalation = params.escalation_expansions;
 
     while (true) {
       if (term.expired()) {
@@ -878,6 +891,16 @@ struct HybridAStar::Impl {
       if (cur.state != NodeState::Open || f != cur.f) continue;  // stale heap entry
       if (!verify(idx)) {
         existing_dead(idx);
+        continue;
+      }
+      if (next_escalation > 0 && stats->expansions >= next_escalation && lambda < params.max_lambda_heu) {
+        // Too hard for this weight: search again, greedier (the nodes so far hold the search in
+        // whatever basin trapped it, so they are dropped).
+        lambda = std::min(lambda * params.escalation_factor, params.max_lambda_heu);
+        stats->lambda_heu = lambda;
+        ++stats->escalations;
+        next_escalation = stats->expansions + params.escalation_expansions;
+        if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
         continue;
       }
       cur.state = NodeState::Closed;

@@ -68,6 +68,15 @@ struct HybridAStarParams {
   // FP's 5.0 drowns the accumulated energy in g and the search flies wherever flight closes
   // distance fastest (docs/plan-frontend.md, Heuristic, has the measurement).
   double lambda_heu = 2.0;         // (ours, measured; FP 5.0)
+  // Bounded search: after escalation_expansions expansions without a result the search starts
+  // again with the weight multiplied by escalation_factor, up to max_lambda_heu (at most two
+  // restarts with these defaults). Hard problems (dead ends, a long corridor) then finish as
+  // greedily as FP's search instead of running for seconds; easy ones never restart. Restarting
+  // (not re-keying the open set) matters: the nodes so far hold the search in the basin that
+  // trapped it. 0 keeps lambda_heu fixed (ours, measured: docs/plan-frontend.md).
+  std::size_t escalation_expansions = 2000;
+  double escalation_factor = 2.5;  // 2 -> 5 (FP's weight) -> 12.5
+  double max_lambda_heu = 12.5;
   double tie_breaker = 1.0001;     // (FP)
   double w_time = 10.0;            // time weight rho (FP)
   double horizon = 7.5;            // m; stop at this distance from the start when the goal is farther (HE)
@@ -150,6 +159,8 @@ struct SearchStats {
   std::size_t lazy_rejected = 0;    // ... of which collided (the node was dropped)
   double time_ms = 0.0;             // wall time of search()
   double best_cost = 0.0;           // g of the returned path (incl. the shot)
+  double lambda_heu = 0.0;          // heuristic weight the search ended with (escalations raise it)
+  int escalations = 0;              // weight escalations (HybridAStarParams::escalation_expansions)
   bool shot = false;                // the path ends with the analytic one-shot
   bool reached_horizon = false;     // stopped at the horizon (ApproximateSuccess)
   EnergyBreakdown energy{};         // of the returned path (trajectory_energy at 0.05 s)

@@ -93,6 +93,13 @@ TEST(HybridAStar, ParamsValidate) {
   p.ground_hysteresis = 0.2;
   EXPECT_FALSE(p.validate().is_ok());
   EXPECT_THROW(HybridAStar{p}, Error);
+  p = {};
+  EXPECT_EQ(p.escalation_expansions, 2000u);
+  p.escalation_factor = 0.5;
+  EXPECT_NE(p.validate().message().find("escalation_factor"), std::string::npos);
+  p = {};
+  p.max_lambda_heu = 1.0;  // below lambda_heu
+  EXPECT_NE(p.validate().message().find("max_lambda_heu"), std::string::npos);
 }
 
 TEST(HybridAStar, QuarticRootsSatisfyTheEquation) {
@@ -286,6 +293,46 @@ TEST(HybridAStar, DrivingAroundCostsLessEnergyThanForcedFlight) {
   const EnergyModel e;
   EXPECT_LT(trajectory_energy(e, ra.sample(0.05)), trajectory_energy(e, ro.sample(0.05)));
   EXPECT_LT(ra.stats.energy_j, ro.stats.energy_j);
+}
+
+// The barrier scene needs ~4600 nodes at lambda_heu 2 and ~1700 at 5 or more: with a 3000-node
+// pool only the escalated search finds the path (the corridor's seconds-long searches, in small).
+TEST(HybridAStar, EscalationRestartsAHardSearchGreedier) {
+  const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStarParams params;
+  params.pool_size = 3000;
+  params.escalation_expansions = 0;
+  const SearchResult fixed = HybridAStar(params).search(p);
+  EXPECT_EQ(fixed.status, PlanStatus::PoolExhausted) << fixed.message;
+  EXPECT_EQ(fixed.stats.escalations, 0);
+  EXPECT_DOUBLE_EQ(fixed.stats.lambda_heu, 2.0);
+
+  params.escalation_expansions = 200;
+  HybridAStar planner(params);
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  EXPECT_EQ(r.stats.escalations, 2);  // 2 -> 5 -> 12.5 (max_lambda_heu), then no more
+  EXPECT_DOUBLE_EQ(r.stats.lambda_heu, 12.5);
+  EXPECT_GT(r.stats.expansions, 2 * params.escalation_expansions);  // counts every round
+  EXPECT_LE(r.stats.nodes_allocated, params.pool_size);             // the last round's nodes
+  expect_valid_path(r, sc.world, p, planner.params());
+}
+
+TEST(HybridAStar, EasySearchesNeverEscalate) {
+  const Scene sc = make_scene({{V3(2.9, -1.0, 0.0), V3(3.1, 1.0, 1.5)}}, kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStarParams params;
+  params.escalation_expansions = 0;
+  const SearchResult fixed = HybridAStar(params).search(p);
+  params.escalation_expansions = 50;
+  const SearchResult r = HybridAStar(params).search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  ASSERT_LT(fixed.stats.expansions, 50u);
+  EXPECT_EQ(r.stats.escalations, 0);
+  EXPECT_DOUBLE_EQ(r.stats.lambda_heu, 2.0);
+  EXPECT_EQ(r.stats.expansions, fixed.stats.expansions);
+  EXPECT_DOUBLE_EQ(r.stats.best_cost, fixed.stats.best_cost);
 }
 
 TEST(HybridAStar, AerialStartAndAerialGoal) {
