@@ -136,9 +136,10 @@ struct Stats {
     if (r.status == PlanStatus::Success) ++exact;
     if (r.used_fallback) ++fallback;
     if (std::getenv("HENAV_BENCH_VERBOSE"))
-      std::fprintf(stderr, "%s pair %zu: %s%s (%s) fe %.2f ms (%zu exp) opt %.2f ms total %.2f ms\n", scene, idx,
-                   std::string(henav::plan::to_string(r.status)).c_str(), touch ? " CONTACT" : "", r.message.c_str(),
-                   r.timings.front_end_ms, r.search.expansions, r.timings.optimize_ms, r.timings.total_ms);
+      std::fprintf(stderr, "%s pair %zu: %s%s (%s) fe %.2f ms (%zu exp) opt %.2f ms (%zu guide exp) total %.2f ms\n",
+                   scene, idx, std::string(henav::plan::to_string(r.status)).c_str(), touch ? " CONTACT" : "",
+                   r.message.c_str(), r.timings.front_end_ms, r.search.expansions, r.timings.optimize_ms,
+                   r.optimize.guide_expansions, r.timings.total_ms);
   }
   void report(benchmark::State& state, std::size_t pairs) const {
     const double n = std::max(1, calls);
@@ -163,7 +164,9 @@ struct Stats {
 // HENAV_BENCH_DIST0 (optimizer.dist0), HENAV_BENCH_RESTARTS (optimizer.max_restarts),
 // HENAV_BENCH_BODY_AWARE (0/1, body_aware_optimizer), HENAV_BENCH_OPTIMIZE (0/1),
 // HENAV_BENCH_NEAR_END (front_end.near_end_distance), HENAV_BENCH_LAZY (0/1, front_end.lazy_collision_check),
-// HENAV_BENCH_TAKEOFF (front_end.takeoff_accel_samples).
+// HENAV_BENCH_TAKEOFF (front_end.takeoff_accel_samples), HENAV_BENCH_ESCALATION
+// (front_end.escalation_expansions; 0 = fixed lambda_heu), HENAV_BENCH_GUIDE_BUDGET
+// (optimizer.max_guide_expansions; 0 = none).
 henav::plan::AgPlannerParams bench_params() {
   henav::plan::AgPlannerParams p;
   if (const char* e = std::getenv("HENAV_BENCH_DIST0")) p.optimizer.dist0 = std::atof(e);
@@ -173,6 +176,10 @@ henav::plan::AgPlannerParams bench_params() {
   if (const char* e = std::getenv("HENAV_BENCH_NEAR_END")) p.front_end.near_end_distance = std::atof(e);
   if (const char* e = std::getenv("HENAV_BENCH_LAZY")) p.front_end.lazy_collision_check = std::atoi(e) != 0;
   if (const char* e = std::getenv("HENAV_BENCH_TAKEOFF")) p.front_end.takeoff_accel_samples = std::atoi(e);
+  if (const char* e = std::getenv("HENAV_BENCH_ESCALATION"))
+    p.front_end.escalation_expansions = static_cast<std::size_t>(std::atol(e));
+  if (const char* e = std::getenv("HENAV_BENCH_GUIDE_BUDGET"))
+    p.optimizer.max_guide_expansions = static_cast<std::size_t>(std::atol(e));
   return p;
 }
 

@@ -45,6 +45,7 @@ std::string_view to_string(GuideAStarStatus status) noexcept {
     case GuideAStarStatus::StartBlocked: return "StartBlocked";
     case GuideAStarStatus::EndBlocked: return "EndBlocked";
     case GuideAStarStatus::BoxTooLarge: return "BoxTooLarge";
+    case GuideAStarStatus::BudgetSpent: return "BudgetSpent";
     case GuideAStarStatus::InvalidInput: return "InvalidInput";
   }
   return "Unknown";
@@ -81,8 +82,10 @@ double GuideAStar::heuristic(int i, int j, int k) const {
 }
 
 const GuideAStarResult& GuideAStar::search(const Eigen::Vector3d& start, const Eigen::Vector3d& end,
-                                           const map::OccupancyQuery& map, const Termination& termination) {
+                                           const map::OccupancyQuery& map, const Termination& termination,
+                                           std::size_t max_expansions) {
   GuideAStarResult& r = result_;
+  max_expansions_ = max_expansions;
   r.path.clear();
   r.cost = 0.0;
   r.aerial_steps = 0;
@@ -200,6 +203,7 @@ GuideAStarStatus GuideAStar::search_box(double m, const map::OccupancyQuery& map
     }
     if ((r.expansions & 127u) == 0 && limit.expired())
       return termination.cancelled() ? GuideAStarStatus::Cancelled : GuideAStarStatus::Timeout;
+    if (max_expansions_ > 0 && r.expansions >= max_expansions_) return GuideAStarStatus::BudgetSpent;
     const int ci = static_cast<int>(cu % static_cast<std::size_t>(nx_));
     const int cj = static_cast<int>((cu / static_cast<std::size_t>(nx_)) % static_cast<std::size_t>(ny_));
     const int ck = static_cast<int>(cu / (static_cast<std::size_t>(nx_) * ny_));

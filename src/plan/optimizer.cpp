@@ -324,6 +324,19 @@ struct BsplineOptimizer::Impl {
     }
   }
 
+  // A guide search within what is left of max_guide_expansions; nullptr once it is spent.
+  const GuideAStarResult* guide(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const std::size_t budget = guide_budget;
+    if (budget > 0 && guide_expansions >= budget) {
+      guide_budget_spent = true;
+      return nullptr;
+    }
+    const GuideAStarResult& r = astar.search(a, b, *map, *termination, budget > 0 ? budget - guide_expansions : 0);
+    guide_expansions += r.expansions;
+    if (r.status == GuideAStarStatus::BudgetSpent) guide_budget_spent = true;
+    return &r;
+  }
+
   // Pairs for every colliding stretch of the current polygon (first call, EGO) or spline
   // (restarts). Returns pairs added.
   int init_pairs(bool first) {
@@ -335,9 +348,9 @@ struct BsplineOptimizer::Impl {
     int n_added = 0;
     for (const auto& [in, out] : segments) {
       if (termination->expired()) break;
-      const GuideAStarResult& r = astar.search(q.col(in), q.col(out), *map, *termination);
-      if (r.status != GuideAStarStatus::Found) continue;  // EGO: a failed search drops the stretch
-      n_added += generate_pairs(in, out, r.path);
+      const GuideAStarResult* r = guide(q.col(in), q.col(out));
+      if (!r || r->status != GuideAStarStatus::Found) continue;  // EGO: a failed search drops the stretch
+      n_added += generate_pairs(in, out, r->path);
     }
     return n_added;
   }
@@ -362,8 +375,8 @@ struct BsplineOptimizer::Impl {
       Eigen::Index out = i + 1;
       while (out < n && occupied(q.col(out))) ++out;
       if (out >= n) break;  // EGO: "terminal point in obstacle"
-      const GuideAStarResult& r = astar.search(q.col(in), q.col(out), *map, *termination);
-      if (r.status == GuideAStarStatus::Found && generate_pairs(in, out, r.path) > 0) any = true;
+      const GuideAStarResult* r = guide(q.col(in), q.col(out));
+      if (r && r->status == GuideAStarStatus::Found && generate_pairs(in, out, r->path) > 0) any = true;
       i = out;
     }
     return any;
@@ -525,6 +538,9 @@ struct BsplineOptimizer::Impl {
   bool rebound_mode = true;
   int evals = 0;
   int total_evals = 0;
+  std::size_t guide_budget = 0;  // OptimizerParams::max_guide_expansions
+  std::size_t guide_expansions = 0;
+  bool guide_budget_spent = false;
   int solver_runs = 0;
   int rebounds = 0;
   double best_f = 0.0;
@@ -598,6 +614,9 @@ OptimizeSummary BsplineOptimizer::optimize(const Eigen::MatrixXd& initial, const
   im.set_variables(n);
   im.added.assign(static_cast<std::size_t>(n), 0);
   im.total_evals = 0;
+  im.guide_budget = params_.max_guide_expansions;
+  im.guide_expansions = 0;
+  im.guide_budget_spent = false;
   im.solver_runs = 0;
   im.rebounds = 0;
   im.smooth.set_weight(params_.lambda_smooth);
@@ -617,6 +636,8 @@ OptimizeSummary BsplineOptimizer::optimize(const Eigen::MatrixXd& initial, const
     out.solver_runs = im.solver_runs;
     out.rebounds = im.rebounds;
     out.pairs = im.coll.total_pairs();
+    out.guide_expansions = im.guide_expansions;
+    out.guide_budget_spent = im.guide_budget_spent;
     // Every term used, at the final control points and weights.
     std::vector<CostTerm*> report = {&im.smooth, &im.coll, &im.feas};
     if (any_ground) report.push_back(&im.curv);
@@ -663,7 +684,7 @@ OptimizeSummary BsplineOptimizer::optimize(const Eigen::MatrixXd& initial, const
       out.message = "trajectory start (first control points) in an obstacle";
       return finish(OptimizeStatus::Infeasible);
     }
-    if (out.restarts >= params_.max_restarts) break;
+    if (out.restarts >= params_.max_restarts || im.guide_budget_spent) break;
     ++out.restarts;
     im.coll.set_weight(im.coll.weight() * 2.0);  // EGO: lambda_c doubled per restart
     im.init_pairs(false);
@@ -672,6 +693,7 @@ OptimizeSummary BsplineOptimizer::optimize(const Eigen::MatrixXd& initial, const
   out.collision_free = collision_free;
   if (!collision_free) {
     out.message = "still in collision after " + std::to_string(out.restarts) + " restarts";
+    if (im.guide_budget_spent) out.message += " (max_guide_expansions spent)";
     return finish(OptimizeStatus::Infeasible);
   }
 

@@ -28,6 +28,7 @@
 //     collision-free plan is never thrown away. Without a usable trajectory: OptimizerFailed (or
 //     Timeout / Cancelled when the Termination ended the optimiser).
 // Never throws for planning outcomes. Not thread-safe; separate instances are independent.
+#include <cstddef>
 #include <memory>
 #include <string>
 
@@ -43,9 +44,19 @@
 
 namespace henav::plan {
 
+// AgPlannerParams::optimizer.max_guide_expansions (ours, measured: docs/plan.md, Numbers).
+inline constexpr std::size_t kAgGuideExpansions = 100000;
+
 struct HENAV_API AgPlannerParams {
   HybridAStarParams front_end{};
-  OptimizerParams optimizer{};
+  // EGO's defaults plus a guide A* work budget (ours, kAgGuideExpansions): the optimisations
+  // that end well use a few thousand expansions; the ones that ran for seconds (searches that
+  // find nothing, restart after restart) ended in step 6 anyway.
+  OptimizerParams optimizer = [] {
+    OptimizerParams o;
+    o.max_guide_expansions = kAgGuideExpansions;
+    return o;
+  }();
   // Threshold and hysteresis for labels not given by the front end; ground_height is replaced at
   // plan() by front_end.floor_height + body.half_height().
   GroundJudge ground_judge{};

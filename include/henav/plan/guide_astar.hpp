@@ -53,6 +53,7 @@ enum class GuideAStarStatus : std::uint8_t {
   StartBlocked,  // the start could not be pushed out of the inflated obstacles
   EndBlocked,    // likewise the end
   BoxTooLarge,   // the box would need more than max_nodes nodes
+  BudgetSpent,   // max_expansions reached (the caller's work budget)
   InvalidInput,  // non-finite start or end
 };
 
@@ -79,9 +80,11 @@ class HENAV_API GuideAStar {
   bool is_aerial(double z) const noexcept { return z > params_.ground_height + params_.ground_judge + 1e-9; }
 
   // Searches from start to end on `map` (inflated occupancy; unknown counts as free, as EGO).
+  // max_expansions > 0 caps the expansions of this call, retries included (BudgetSpent).
   // The returned reference stays valid until the next search().
   const GuideAStarResult& search(const Eigen::Vector3d& start, const Eigen::Vector3d& end,
-                                 const map::OccupancyQuery& map, const Termination& termination);
+                                 const map::OccupancyQuery& map, const Termination& termination,
+                                 std::size_t max_expansions = 0);
 
  private:
   struct OpenEntry {
@@ -95,6 +98,7 @@ class HENAV_API GuideAStar {
 
   GuideAStarParams params_;
   GuideAStarResult result_;
+  std::size_t max_expansions_ = 0;  // this search's cap (0 = none)
   // Dense node arrays over the box, x fastest.
   std::vector<float> g_;
   std::vector<std::int32_t> parent_;

@@ -70,6 +70,10 @@ struct HENAV_API OptimizerParams {
   // still exceeds the limits.
   int max_refine_rounds = 3;
   GuideAStarParams astar{};        // guide A* for the {p, v} pairs
+  // Total guide A* expansions per optimize() (ours; 0 = no limit, as EGO, whose only bound is
+  // astar.max_time per search). Spent: no more pairs are made and no restart is tried, so an
+  // optimisation that keeps finding nothing ends as Infeasible in bounded, repeatable work.
+  std::size_t max_guide_expansions = 0;
 
   Status validate() const;
   // ts = control_point_distance / max_vel * 1.2 (EGO reboundReplan).
@@ -120,6 +124,8 @@ struct OptimizeSummary {
   bool collision_free = false;
   bool feasible = false;   // v / a within limit * (1 + tolerance)
   std::size_t pairs = 0;   // {p, v} pairs at the end of the rebound stage
+  std::size_t guide_expansions = 0;  // guide A* expansions, all searches
+  bool guide_budget_spent = false;   // OptimizerParams::max_guide_expansions reached
   double rebound_ms = 0.0;
   double refine_ms = 0.0;
   std::string message;

@@ -53,6 +53,7 @@ TEST(AgPlanner, ParamsValidate) {
   p = {};
   p.ground_judge.hysteresis = 0.5;
   EXPECT_FALSE(p.validate().is_ok());
+  EXPECT_EQ(AgPlannerParams{}.optimizer.max_guide_expansions, kAgGuideExpansions);
 }
 
 TEST(AgPlanner, BadInputsGiveStatuses) {

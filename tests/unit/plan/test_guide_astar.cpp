@@ -137,6 +137,26 @@ TEST_F(GuideAStarTest, NoPathWhenEnclosed) {
   EXPECT_GT(r.expansions, 10000u);
 }
 
+TEST_F(GuideAStarTest, ExpansionCapEndsTheSearchAtTheCap) {
+  // The enclosed end of NoPathWhenEnclosed: over 10 000 expansions uncapped.
+  test::add_box(map_, {0.5, -1.0, 0.0}, {2.5, 1.0, 2.5});
+  for (double z = 0.55; z < 1.5; z += 0.1)
+    for (double y = -0.45; y < 0.5; y += 0.1)
+      for (double x = 1.05; x < 2.0; x += 0.1) map_.set_cell({x, y, z}, map::CellState::Free);
+  GuideAStar astar;
+  const GuideAStarResult& r = astar.search({-1.0, 0.0, 1.0}, {1.5, 0.0, 1.0}, map_, Termination::never(), 500);
+  EXPECT_EQ(r.status, GuideAStarStatus::BudgetSpent);
+  EXPECT_EQ(r.expansions, 500u);
+  EXPECT_TRUE(r.path.empty());
+  EXPECT_EQ(to_string(GuideAStarStatus::BudgetSpent), "BudgetSpent");
+  // A cap the search does not reach changes nothing.
+  const Eigen::Vector3d s(-1.5, -1.0, 1.0), e(-1.5, 1.0, 1.0);
+  const std::size_t free_expansions = astar.search(s, e, map_, Termination::never()).expansions;
+  const GuideAStarResult& capped = astar.search(s, e, map_, Termination::never(), free_expansions + 1);
+  expect_valid_path(capped, s, e);
+  EXPECT_EQ(capped.expansions, free_expansions);
+}
+
 TEST_F(GuideAStarTest, BlockedStartAndEndArePushedOutAlongTheSegment) {
   test::add_box(map_, {-1.3, -0.5, 0.0}, {-0.7, 0.5, 2.5});
   test::add_box(map_, {0.7, -0.5, 0.0}, {1.3, 0.5, 2.5});

@@ -74,6 +74,33 @@ TEST_F(BsplineOptimizerTest, PullsAStraightTrajectoryOutOfAnObstacle) {
   ASSERT_TRUE(s.term_costs.count("feasibility"));
 }
 
+// The guide budget bounds the work deterministically: a spent budget makes no more pairs and
+// tries no restart; the same call twice gives the same result.
+TEST_F(BsplineOptimizerTest, GuideBudgetBoundsTheWorkAndRepeats) {
+  test::add_box(map_, {-0.3, -0.3, 0.0}, {0.3, 0.25, 2.5});  // pillar on the line
+  const Eigen::MatrixXd q0 = line_control_points({-3.0, 0.0, 1.0}, {3.0, 0.0, 1.0}, problem_.knot_interval);
+  const OptimizeSummary free_run = BsplineOptimizer().optimize(q0, problem_, Termination::never());
+  ASSERT_GT(free_run.guide_expansions, 10u);
+  EXPECT_FALSE(free_run.guide_budget_spent);
+
+  OptimizerParams p;
+  p.max_guide_expansions = 5;
+  BsplineOptimizer opt(p);
+  const OptimizeSummary a = opt.optimize(q0, problem_, Termination::never());
+  const OptimizeSummary b = opt.optimize(q0, problem_, Termination::never());
+  EXPECT_TRUE(a.guide_budget_spent);
+  EXPECT_LE(a.guide_expansions, 5u);
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.guide_expansions, b.guide_expansions);
+  EXPECT_EQ(a.control_points, b.control_points);
+  if (a.status == OptimizeStatus::Infeasible) {
+    EXPECT_EQ(a.restarts, 0);
+    EXPECT_NE(a.message.find("max_guide_expansions"), std::string::npos) << a.message;
+  }
+  // AG-Planner's default budget is set; EGO's (the optimiser's own default) is none.
+  EXPECT_EQ(OptimizerParams{}.max_guide_expansions, 0u);
+}
+
 TEST_F(BsplineOptimizerTest, ConvergesWithoutObstacles) {
   const Eigen::MatrixXd q0 =
       line_control_points({-3.0, 0.0, 1.0}, {3.0, 1.0, 1.2}, problem_.knot_interval, 0.4, 1.5);
