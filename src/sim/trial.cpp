@@ -197,7 +197,10 @@ TrialResult run_trial(const TrialSpec& spec) {
       p.x() += spec.tracking_noise_m * noise.normal();
       p.y() += spec.tracking_noise_m * noise.normal();
       // On wheels the height is the floor's; only an aerial robot wobbles vertically.
-      if (sp.mode == plan::Mode::Aerial) p.z() += spec.tracking_noise_m * noise.normal();
+      // The floor holds it up: a take-off starts at floor height, and noise there must not count
+      // as a crash into the floor.
+      if (sp.mode == plan::Mode::Aerial)
+        p.z() = std::max(p.z() + spec.tracking_noise_m * noise.normal(), std::min(sp.p.z(), spec.body.half_height()));
     }
     r.path_length_m += (p - odom.p).norm();
     odom = plan::to_state(sp);
