@@ -14,6 +14,7 @@
 #endif
 
 #include "graph_lbscnet_impl.hpp"
+#include "thread_id.hpp"
 #include "henav/core/error.hpp"
 
 namespace henav::ssc::detail {
@@ -25,13 +26,7 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-int thread_id() noexcept {
-#if defined(HENAV_HAVE_OPENMP)
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
+using detail::thread_id;
 
 Shape s2(int c, int h, int w) { return Shape{1, c, 1, h, w}; }
 Shape s3(int c, int d, int h, int w) { return Shape{1, c, d, h, w}; }

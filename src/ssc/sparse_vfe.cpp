@@ -18,6 +18,7 @@
 #include "henav/core/error.hpp"
 #include "henav/ssc/detail/sparse_kernels.hpp"
 #include "henav/ssc/ops/vfe.hpp"
+#include "thread_id.hpp"
 
 namespace henav::ssc {
 namespace {
@@ -61,13 +62,7 @@ void linear_chunk(const float* x, int ldx, int in, const float* w, const float* 
 constexpr std::int64_t kChunk = 128;  // points per chunk
 constexpr float kLowest = -std::numeric_limits<float>::infinity();
 
-int thread_id() noexcept {
-#if defined(HENAV_HAVE_OPENMP)
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
+using detail::thread_id;
 
 }  // namespace
 
@@ -245,13 +240,25 @@ void VoxelFeatureEncoder::run_fast(const float* points, const Voxelization& vox,
   const auto W = [&](int t) { return avx512_ ? wt_[t].data() : nullptr; };
   const std::int64_t chunks = (static_cast<std::int64_t>(n) + kChunk - 1) / kChunk;
   const std::size_t tw = std::max(uH, uS);
+  // Chunk ch: points [a, b), and this thread's scratch: features f, then two activations ta, tb.
+  struct Chunk {
+    std::int64_t a, b, rows;
+    float *f, *ta, *tb;
+  };
+  const auto chunk_at = [&](std::int64_t ch) {
+    Chunk c;
+    c.a = ch * kChunk;
+    c.b = std::min(static_cast<std::int64_t>(n), c.a + kChunk);
+    c.rows = c.b - c.a;
+    c.f = scratch_.data() + static_cast<std::size_t>(thread_id()) * scratch_per_thread();
+    c.ta = c.f + kChunk * kPointFeatures;
+    c.tb = c.ta + static_cast<std::size_t>(kChunk) * tw;
+    return c;
+  };
   // 1) h = Linear(10->H)(feat) * Linear(6->H)(mean) per scale -> h_ [n][2H] (scale 0.5, then 1)
 #pragma omp parallel for schedule(static) num_threads(threads_) if (threads_ > 1 && chunks > 1)
   for (std::int64_t ch = 0; ch < chunks; ++ch) {
-    const std::int64_t a = ch * kChunk, b = std::min(static_cast<std::int64_t>(n), a + kChunk), rows = b - a;
-    float* f = scratch_.data() + static_cast<std::size_t>(thread_id()) * scratch_per_thread();
-    float* ta = f + kChunk * kPointFeatures;
-    float* tb = ta + static_cast<std::size_t>(kChunk) * tw;
+    const auto [a, b, rows, f, ta, tb] = chunk_at(ch);
     for (int s = 0; s < 2; ++s) {
       features(s, a, b, f);
       linear_chunk(f, kPointFeatures, 10, w_[2 * s].data(), W(2 * s), b_[2 * s].data(), H, ta, H, rows, 0);
@@ -285,10 +292,7 @@ void VoxelFeatureEncoder::run_fast(const float* points, const Voxelization& vox,
   //    g = Lin(S->S)(ReLU(Lin(6->S)(mean_1)) * ReLU(proj(f)))
 #pragma omp parallel for schedule(static) num_threads(threads_) if (threads_ > 1 && chunks > 1)
   for (std::int64_t ch = 0; ch < chunks; ++ch) {
-    const std::int64_t a = ch * kChunk, b = std::min(static_cast<std::int64_t>(n), a + kChunk), rows = b - a;
-    float* f = scratch_.data() + static_cast<std::size_t>(thread_id()) * scratch_per_thread();
-    float* ta = f + kChunk * kPointFeatures;
-    float* tb = ta + static_cast<std::size_t>(kChunk) * tw;
+    const auto [a, b, rows, f, ta, tb] = chunk_at(ch);
     linear_chunk(h_.data() + static_cast<std::size_t>(a) * 2 * uH, 2 * H, 2 * H, proj_h_.data(),
                  avx512_ ? proj_h_t_.data() : nullptr, b_[5].data(), S, tb, S, rows, 0);
     for (std::int64_t r = 0; r < rows; ++r) {
