@@ -164,8 +164,12 @@ struct Replanner::Impl {
     if (shift > 1e-9) target->tolerance = std::max(0.05, goal->tolerance - shift);
   }
 
-  // Point of the guide line (guide_start -> goal) at `horizon` from p, or the goal; moved back
-  // along the line until the body fits.
+  // Point of the guide line (guide_start -> goal) at `horizon` from p, or the goal. Where the
+  // body does not fit there, the first point past it along the line that fits (the front end
+  // stops at its horizon, so a target beyond the obstacle costs nothing; pulling it back made
+  // every plan stop, and land, in front of the obstacle, and a robot that had landed there found
+  // only blocked targets up to itself and stayed); the goal when none does. Moved back toward
+  // the robot only when the goal itself is blocked past the horizon.
   Goal local_target(const map::OccupancyQuery& m, const Eigen::Vector3d& p, double horizon) const {
     Goal out = *goal;
     const Eigen::Vector3d a = guide_start, b = goal_position();
@@ -188,9 +192,25 @@ struct Replanner::Impl {
       shrink_tolerance(&out);
       return out;
     }
-    Eigen::Vector3d t = a + u * s;
-    const Mode mode = judge().classify(t.z());
-    if (mode == Mode::Ground) t.z() = ground_z();
+    const auto on_line = [&](double at) {
+      Eigen::Vector3d q = a + u * at;
+      if (judge().classify(q.z()) == Mode::Ground) q.z() = ground_z();
+      return q;
+    };
+    Eigen::Vector3d t = on_line(s);
+    const Mode mode = judge().classify((a + u * s).z());
+    if (target_blocked(m, t)) {
+      double f = s;
+      while (f < len && target_blocked(m, on_line(f))) f += 0.1;
+      if (f < len) {
+        t = on_line(f);
+      } else if (!target_blocked(m, b)) {
+        out.p = reachable_goal(m, p);
+        out.mode = goal_mode();
+        shrink_tolerance(&out);
+        return out;
+      }
+    }
     while (target_blocked(m, t) && (t - p).norm() > params.min_target_distance + 0.1) t -= 0.1 * u;
     out.p = t;
     out.mode = mode;

@@ -2,6 +2,7 @@
 // emergency stop when a wall appears, bad inputs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "agp_test_util.hpp"
@@ -113,6 +114,39 @@ TEST(Replanner, EscapesAStartTheInflatedMapCovers) {
   EXPECT_FALSE(collided);
   EXPECT_GE(rp.stats().escapes, 1);
   EXPECT_EQ(rp.stats().emergency_stops, 0);
+}
+
+// A long full-width block (1 m high, 8.6 m deep) starts just ahead: the guide point at the
+// horizon is inside it. The local target is taken past the block, so the robot flies over; a
+// target pulled back toward the robot stayed inside the inflated block up to the robot itself,
+// and the robot never moved (GoalInCollision at every update).
+TEST(Replanner, TargetsPastAnObstacleThatCoversTheGuideAtTheHorizon) {
+  const Aabb region{V3(-1.0, -3.0, 0.0), V3(13.0, 3.0, 2.6)};
+  const sim::World world = test::box_world({{V3(0.6, -4.0, 0.0), V3(9.2, 4.0, 1.0)}}, region);
+  const auto grid = test::grid_from_world(world, region);
+  const V3 start(0.0, 0.0, 0.1), goal(12.0, 0.0, 0.1);
+  const RobotBody body;
+  Replanner rp;
+  Goal g;
+  g.p = goal;
+  ASSERT_TRUE(rp.set_goal(g).is_ok());
+  State odom;
+  odom.p = start;
+  odom.yaw = 0.0;
+  bool collided = false;
+  double t = 0.0, max_z = 0.0;
+  for (; t < 30.0 && !rp.goal_reached(); t += 0.02) {
+    rp.update(t, odom, *grid);
+    const Setpoint sp = rp.setpoint(t + 0.02);
+    if (!collided && world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
+    max_z = std::max(max_z, sp.p.z());
+    odom = to_state(sp);
+  }
+  EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state()) << " at "
+                                 << odom.p.transpose();
+  EXPECT_FALSE(collided);
+  EXPECT_GT(max_z, 1.0 + body.half_height());  // over the block
+  EXPECT_LT(t, 20.0);
 }
 
 TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
