@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "agp_test_util.hpp"
 #include "henav/core/error.hpp"
@@ -14,6 +15,40 @@ namespace henav::plan {
 namespace {
 
 using V3 = Eigen::Vector3d;
+
+// A closed loop with perfect tracking: updates every 0.02 s until the goal is reached or t_max.
+struct Loop {
+  double t = 0.0;
+  State odom;
+  bool collided = false;  // the default body touched the true world at some setpoint
+  double max_z = 0.0;
+  int replans_seen = 0;
+  bool emergency = false;
+  std::string message;  // of the first emergency stop
+};
+Loop run_loop(Replanner& rp, const sim::World& world, const map::OccupancyQuery& m, const V3& start, const V3& goal,
+              double t_max) {
+  Goal g;
+  g.p = goal;
+  EXPECT_TRUE(rp.set_goal(g).is_ok());
+  Loop l;
+  l.odom.p = start;
+  l.odom.yaw = 0.0;
+  const RobotBody body;
+  for (; l.t < t_max && !rp.goal_reached(); l.t += 0.02) {
+    const ReplanStep step = rp.update(l.t, l.odom, m);
+    if (step.replanned) ++l.replans_seen;
+    if (step.state == ReplanState::EmergencyStop && !l.emergency) {
+      l.emergency = true;
+      l.message = step.message;
+    }
+    const Setpoint sp = rp.setpoint(l.t + 0.02);
+    if (!l.collided && world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) l.collided = true;
+    l.max_z = std::max(l.max_z, sp.p.z());
+    l.odom = to_state(sp);
+  }
+  return l;
+}
 
 
 TEST(Replanner, ParamsAndBadInputs) {
@@ -48,32 +83,16 @@ TEST(Replanner, ReachesTheGoalAcrossTheRoomWithPerfectTracking) {
   ASSERT_FALSE(s.world.collides(robot, Pose::from_xyz_yaw(s.goal, 0.0))) << "goal " << s.goal.transpose();
   ASSERT_FALSE(s.world.collides(robot, Pose::from_xyz_yaw(s.start, 0.0))) << "start " << s.start.transpose();
   Replanner rp;
-  Goal g;
-  g.p = s.goal;
-  ASSERT_TRUE(rp.set_goal(g).is_ok());
-  State odom;
-  odom.p = s.start;
-  odom.yaw = 0.0;
-  const RobotBody body;
-  double t = 0.0;
-  int replans_seen = 0;
-  bool collided = false;
-  for (; t < 60.0 && !rp.goal_reached(); t += 0.02) {
-    const ReplanStep step = rp.update(t, odom, *s.grid);
-    if (step.replanned) ++replans_seen;
-    ASSERT_NE(step.state, ReplanState::EmergencyStop) << step.message;
-    const Setpoint sp = rp.setpoint(t + 0.02);
-    if (!collided && s.world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
-    odom = to_state(sp);  // perfect tracking
-  }
-  EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state());
-  EXPECT_FALSE(collided);
+  const Loop l = run_loop(rp, s.world, *s.grid, s.start, s.goal, 60.0);
+  EXPECT_FALSE(l.emergency) << l.message;
+  EXPECT_TRUE(rp.goal_reached()) << "t = " << l.t << " state " << to_string(rp.state());
+  EXPECT_FALSE(l.collided);
   EXPECT_EQ(rp.state(), ReplanState::WaitTarget);
-  EXPECT_LE((odom.p - V3(s.goal.x(), s.goal.y(), 0.1)).norm(), 0.35);
-  EXPECT_EQ(odom.mode, Mode::Ground);
+  EXPECT_LE((l.odom.p - V3(s.goal.x(), s.goal.y(), 0.1)).norm(), 0.35);
+  EXPECT_EQ(l.odom.mode, Mode::Ground);
   EXPECT_GE(rp.stats().new_trajectories, 1);
   EXPECT_GE(rp.stats().replans, 1);  // distance-triggered replans
-  EXPECT_EQ(replans_seen, rp.stats().new_trajectories + rp.stats().replans);
+  EXPECT_EQ(l.replans_seen, rp.stats().new_trajectories + rp.stats().replans);
   EXPECT_EQ(rp.stats().emergency_stops, 0);
 }
 
@@ -96,22 +115,9 @@ TEST(Replanner, EscapesAStartTheInflatedMapCovers) {
     ASSERT_EQ(direct.plan(p).status, PlanStatus::StartInCollision);  // the premise
   }
   Replanner rp;
-  Goal g;
-  g.p = goal;
-  ASSERT_TRUE(rp.set_goal(g).is_ok());
-  State odom;
-  odom.p = start;
-  odom.yaw = 0.0;
-  bool collided = false;
-  double t = 0.0;
-  for (; t < 20.0 && !rp.goal_reached(); t += 0.02) {
-    rp.update(t, odom, *grid);
-    const Setpoint sp = rp.setpoint(t + 0.02);
-    if (!collided && world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
-    odom = to_state(sp);
-  }
-  EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state());
-  EXPECT_FALSE(collided);
+  const Loop l = run_loop(rp, world, *grid, start, goal, 20.0);
+  EXPECT_TRUE(rp.goal_reached()) << "t = " << l.t << " state " << to_string(rp.state());
+  EXPECT_FALSE(l.collided);
   EXPECT_GE(rp.stats().escapes, 1);
   EXPECT_EQ(rp.stats().emergency_stops, 0);
 }
@@ -125,28 +131,13 @@ TEST(Replanner, TargetsPastAnObstacleThatCoversTheGuideAtTheHorizon) {
   const sim::World world = test::box_world({{V3(0.6, -4.0, 0.0), V3(9.2, 4.0, 1.0)}}, region);
   const auto grid = test::grid_from_world(world, region);
   const V3 start(0.0, 0.0, 0.1), goal(12.0, 0.0, 0.1);
-  const RobotBody body;
   Replanner rp;
-  Goal g;
-  g.p = goal;
-  ASSERT_TRUE(rp.set_goal(g).is_ok());
-  State odom;
-  odom.p = start;
-  odom.yaw = 0.0;
-  bool collided = false;
-  double t = 0.0, max_z = 0.0;
-  for (; t < 30.0 && !rp.goal_reached(); t += 0.02) {
-    rp.update(t, odom, *grid);
-    const Setpoint sp = rp.setpoint(t + 0.02);
-    if (!collided && world.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw))) collided = true;
-    max_z = std::max(max_z, sp.p.z());
-    odom = to_state(sp);
-  }
-  EXPECT_TRUE(rp.goal_reached()) << "t = " << t << " state " << to_string(rp.state()) << " at "
-                                 << odom.p.transpose();
-  EXPECT_FALSE(collided);
-  EXPECT_GT(max_z, 1.0 + body.half_height());  // over the block
-  EXPECT_LT(t, 20.0);
+  const Loop l = run_loop(rp, world, *grid, start, goal, 30.0);
+  EXPECT_TRUE(rp.goal_reached()) << "t = " << l.t << " state " << to_string(rp.state()) << " at "
+                                 << l.odom.p.transpose();
+  EXPECT_FALSE(l.collided);
+  EXPECT_GT(l.max_z, 1.0 + RobotBody{}.half_height());  // over the block
+  EXPECT_LT(l.t, 20.0);
 }
 
 TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
