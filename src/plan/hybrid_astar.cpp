@@ -247,7 +247,6 @@ struct HybridAStar::Impl {
     double yaw = kNaN;  // ground heading; NaN = free (unknown at rest)
     double t = 0.0;
     double g = 0.0, f = 0.0, pen = 0.0;
-    double h_obvp = 0.0, h_switch = 0.0;  // unweighted heuristic parts: f = g + lambda * h_obvp + h_switch
     int parent = -1;
     Mode mode = Mode::Ground;
     NodeState state = NodeState::Open;
@@ -292,7 +291,7 @@ struct HybridAStar::Impl {
   Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
   bool goal_beyond_horizon = false;
   double rho_h = 10.0;
-  double lambda = 2.0;  // current heuristic weight
+  double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
   double sample_spacing = 0.02;
   SearchStats* stats = nullptr;
@@ -409,13 +408,12 @@ struct HybridAStar::Impl {
 
   // ---- heuristic ----
 
-  // Sets n.h_obvp, n.h_switch and n.f from n.g, n.p, n.v, n.mode.
-  void set_heuristic(Node& n) const {
-    n.h_obvp = (1.0 + params.tie_breaker) * detail::obvp_cost(n.p, n.v, goal, Eigen::Vector3d::Zero(), rho_h, vmax).cost;
-    n.h_switch = 0.0;
-    if (!params.tabv_compat && n.mode != goal_mode)
-      n.h_switch = params.w_energy * params.energy.switch_energy(n.mode, goal_mode) / params.energy.drive_power_w;
-    n.f = n.g + lambda * n.h_obvp + n.h_switch;
+  double heuristic(const Eigen::Vector3d& p, const Eigen::Vector3d& v, Mode mode) const {
+    const double j = detail::obvp_cost(p, v, goal, Eigen::Vector3d::Zero(), rho_h, vmax).cost;
+    double h = lambda * (1.0 + params.tie_breaker) * j;
+    if (!params.tabv_compat && mode != goal_mode)
+      h += params.w_energy * params.energy.switch_energy(mode, goal_mode) / params.energy.drive_power_w;
+    return h;
   }
 
   // ---- expansion ----
@@ -515,9 +513,9 @@ struct HybridAStar::Impl {
     n.t = t_child;
     n.g = ec.g;
     n.pen = ec.penalty;
+    n.f = ec.g + heuristic(end.p, end.v, child_mode);
     n.parent = cur_idx;
     n.mode = child_mode;
-    set_heuristic(n);
     n.state = NodeState::Open;
     n.verified = verified;
     n.prim = prim;
@@ -869,7 +867,7 @@ struct HybridAStar::Impl {
       const detail::EdgeCost ec = detail::edge_cost(params, 0.0, 0.0, st.mode, st.mode, st.p.z() - ground_z, 0.0, 0.0);
       n.g = ec.g;
       n.pen = ec.penalty;
-      set_heuristic(n);
+      n.f = n.g + heuristic(n.p, n.v, n.mode);
       push(root);
       return true;
     };

@@ -198,7 +198,6 @@ struct Replanner::Impl {
       return q;
     };
     Eigen::Vector3d t = on_line(s);
-    const Mode mode = judge().classify((a + u * s).z());
     if (target_blocked(m, t)) {
       double f = s;
       while (f < len && target_blocked(m, on_line(f))) f += 0.1;
@@ -211,6 +210,7 @@ struct Replanner::Impl {
         return out;
       }
     }
+    const Mode mode = judge().classify(t.z());  // of the point chosen on the line (ground ones snapped)
     while (target_blocked(m, t) && (t - p).norm() > params.min_target_distance + 0.1) t -= 0.1 * u;
     out.p = t;
     out.mode = mode;
