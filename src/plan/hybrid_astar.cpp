@@ -269,6 +269,11 @@ struct HybridAStar::Impl {
     takeoff_set = linspace_sym(1.0, params.takeoff_accel_samples > 0 ? params.takeoff_accel_samples : params.accel_samples);
     ground_accel_set = linspace_sym(1.0, params.ground_accel_samples);
     yaw_rate_set = linspace_sym(params.max_yaw_rate, params.yaw_rate_samples);
+    const std::size_t most = static_cast<std::size_t>(std::max({params.accel_samples, params.ground_accel_samples,
+                                                                params.takeoff_accel_samples}));
+    acc_x.reserve(most);
+    acc_y.reserve(most);
+    acc_z.reserve(most);
   }
 
   HybridAStarParams params;
@@ -279,6 +284,7 @@ struct HybridAStar::Impl {
   std::uint32_t gen = 0;
   std::vector<std::pair<double, std::int32_t>> heap;
   std::vector<double> accel_set, takeoff_set, ground_accel_set, yaw_rate_set;  // accel sets are unit-scaled
+  std::vector<double> acc_x, acc_y, acc_z;  // per-expansion scratch: one axis' accelerations (m/s^2)
 
   // Per-search context.
   const map::OccupancyQuery* map = nullptr;
@@ -310,6 +316,24 @@ struct HybridAStar::Impl {
   }
 
   bool point_free(const Eigen::Vector3d& p) { return clearance.free(p); }
+
+  // The accelerations a primitive of duration tau tries on one axis from speed v0: each sample of
+  // `unit_set` * amax, except that one ending above vmax is replaced by the one ending at exactly
+  // +-vmax (FP rejects it). With rejection the +-0.9 m/s velocity lattice of 0.6 s primitives
+  // could never speed up from, say, 1.2 m/s (2.1 is over the limit), and flights cruised at the
+  // speed the replanner happened to start from.
+  void axis_accels(const std::vector<double>& unit_set, double v0, double tau, std::vector<double>& out) const {
+    out.clear();
+    for (double u : unit_set) {
+      double a = u * amax;
+      const double v1 = v0 + a * tau;
+      if (std::abs(v1) > vmax) a = (std::copysign(vmax, v1) - v0) / tau;
+      if (std::abs(a) > amax * (1.0 + 1e-9)) continue;
+      bool seen = false;
+      for (double b : out) seen = seen || std::abs(b - a) < 1e-9;
+      if (!seen) out.push_back(a);
+    }
+  }
 
   // Collision check of a segment from its start (already known free) to its end, sampled at
   // most sample_spacing apart (the body margin absorbs the motion between samples).
@@ -561,8 +585,8 @@ struct HybridAStar::Impl {
     if (std::isfinite(cur.yaw)) {
       for (int d = 1; d <= nd; ++d) {
         const double tau = tau0 * d / nd;
-        for (double ua : ground_accel_set) {
-          const double a_lon = ua * amax;
+        axis_accels(ground_accel_set, speed, tau, acc_x);
+        for (double a_lon : acc_x) {
           const double s_end = speed + a_lon * tau;
           if (s_end > vmax * (1.0 + 1e-9)) continue;
           const double s_max = std::max(speed, s_end);
@@ -585,9 +609,9 @@ struct HybridAStar::Impl {
         const double t_turn = std::abs(turn) / params.turn_in_place_rate;
         for (int d = 1; d <= nd; ++d) {
           const double tau = tau0 * d / nd;
-          for (double ua : ground_accel_set) {
-            if (ua <= 0.0) continue;
-            const double a_lon = ua * amax;
+          axis_accels(ground_accel_set, 0.0, tau, acc_x);
+          for (double a_lon : acc_x) {
+            if (a_lon <= 0.0) continue;
             const double s_end = a_lon * tau;
             if (s_end > vmax * (1.0 + 1e-9)) continue;
             for (double w : yaw_rate_set) {
@@ -610,12 +634,15 @@ struct HybridAStar::Impl {
     if (params.allow_flight) {
       for (int d = 1; d <= nd; ++d) {
         const double tau = tau0 * d / nd;
-        for (double uz : accel_set) {
-          if (uz <= 0.0) continue;
-          for (double uy : takeoff_set)
-            for (double ux : takeoff_set) {
+        axis_accels(takeoff_set, cur.v.x(), tau, acc_x);
+        axis_accels(takeoff_set, cur.v.y(), tau, acc_y);
+        axis_accels(accel_set, 0.0, tau, acc_z);
+        for (double az : acc_z) {
+          if (az <= 0.0) continue;
+          for (double ay : acc_y)
+            for (double ax : acc_x) {
               prim.count = 1;
-              prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * amax * Eigen::Vector3d(ux, uy, uz),
+              prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * Eigen::Vector3d(ax, ay, az),
                                       Eigen::Vector3d::Zero(), tau);
               if (!try_child(cur_idx, prim, Mode::Aerial)) return false;
             }
@@ -642,10 +669,13 @@ struct HybridAStar::Impl {
     }
     for (int d = 1; d <= nd; ++d) {
       const double tau = tau0 * d / nd;
-      for (double uz : accel_set)
-        for (double uy : accel_set)
-          for (double ux : accel_set) {
-            prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * amax * Eigen::Vector3d(ux, uy, uz),
+      axis_accels(accel_set, cur.v.x(), tau, acc_x);
+      axis_accels(accel_set, cur.v.y(), tau, acc_y);
+      axis_accels(accel_set, cur.v.z(), tau, acc_z);
+      for (double az : acc_z)
+        for (double ay : acc_y)
+          for (double ax : acc_x) {
+            prim.seg[0] = make_poly(cur, Mode::Aerial, 0.5 * Eigen::Vector3d(ax, ay, az),
                                     Eigen::Vector3d::Zero(), tau);
             if (!try_child(cur_idx, prim, Mode::Aerial)) return false;
           }
@@ -665,9 +695,11 @@ struct HybridAStar::Impl {
         if (std::abs(2.0 * c2z) > amax * (1.0 + 1e-9) || std::abs(2.0 * c2z + 6.0 * c3z * T) > amax * (1.0 + 1e-9))
           continue;
         ++tried;
-        for (double uy : accel_set)
-          for (double ux : accel_set) {
-            const Eigen::Vector3d c2(0.5 * amax * ux, 0.5 * amax * uy, c2z);
+        axis_accels(accel_set, cur.v.x(), T, acc_x);
+        axis_accels(accel_set, cur.v.y(), T, acc_y);
+        for (double ay : acc_y)
+          for (double ax : acc_x) {
+            const Eigen::Vector3d c2(0.5 * ax, 0.5 * ay, c2z);
             prim.seg[0] = make_poly(cur, Mode::Aerial, c2, Eigen::Vector3d(0.0, 0.0, c3z), T);
             if (!try_child(cur_idx, prim, Mode::Ground)) return false;
           }

@@ -325,10 +325,10 @@ TEST(HybridAStar, EasySearchesNeverEscalate) {
   HybridAStarParams params;
   params.escalation_expansions = 0;
   const SearchResult fixed = HybridAStar(params).search(p);
-  params.escalation_expansions = 50;
+  params.escalation_expansions = 200;
   const SearchResult r = HybridAStar(params).search(p);
   ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
-  ASSERT_LT(fixed.stats.expansions, 50u);
+  ASSERT_LT(fixed.stats.expansions, 200u);
   EXPECT_EQ(r.stats.escalations, 0);
   EXPECT_DOUBLE_EQ(r.stats.lambda_heu, 2.0);
   EXPECT_EQ(r.stats.expansions, fixed.stats.expansions);
@@ -345,6 +345,28 @@ TEST(HybridAStar, AerialStartAndAerialGoal) {
   ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
   expect_valid_path(r, sc.world, p, planner.params());
   EXPECT_EQ(r.path.back().mode, Mode::Aerial);
+}
+
+// From 1.2 m/s the 0.6 s primitives change an axis' speed in 0.9 m/s steps, so 2.1 m/s is over
+// the limit; a primitive that would pass the limit ends at it instead of being dropped, and the
+// path speeds up to the limit (before, it cruised at 1.2 m/s: the corridor flights did).
+TEST(HybridAStar, PathsSpeedUpToTheLimitFromAnyStartSpeed) {
+  const Scene sc = make_scene({}, Aabb{V3(-1, -3, 0), V3(14, 3, 2.6)});
+  for (const Mode mode : {Mode::Aerial, Mode::Ground}) {
+    const double z = mode == Mode::Aerial ? 1.5 : kGround;
+    PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, z), V3(13, 0, z));
+    p.start.mode = mode;
+    p.goal.mode = mode;
+    p.start.v = V3(1.2, 0.0, 0.0);
+    HybridAStarParams params;
+    params.allow_flight = mode == Mode::Aerial;
+    HybridAStar planner(params);
+    const SearchResult r = planner.search(p);
+    ASSERT_EQ(r.status, PlanStatus::ApproximateSuccess) << r.message;
+    test::PathReport rep;
+    expect_valid_path(r, sc.world, p, planner.params(), &rep);
+    EXPECT_GE(rep.max_vel_axis, 0.95 * p.limits.max_vel) << to_string(mode);
+  }
 }
 
 // Fast-Planner#185: without a shot the end velocity was taken from the root node.
