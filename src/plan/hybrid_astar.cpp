@@ -22,6 +22,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kHorizonMargin = 0.5;  // m, see exit_distance
 constexpr double kCellBias = 1e-6;     // keeps exact cell boundaries (z = ground height) stable
 constexpr double kHeadingSlack = 0.05; // rad, numerical slack of the ground heading check
 
@@ -296,12 +297,32 @@ struct HybridAStar::Impl {
   double goal_tol = 0.3;
   Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
   bool goal_beyond_horizon = false;
+  double horizon = 7.5;  // params.horizon, or less where the map ends first (see search())
   double rho_h = 10.0;
   double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
   double sample_spacing = 0.02;
   SearchStats* stats = nullptr;
   bool pool_full = false;
+
+  // Horizontal distance from p along the line to q until it leaves `b` (in x and y; floor and
+  // ceiling bound z) shrunk by the body's reach and kHorizonMargin; infinite when q is inside `b`
+  // or p is not inside the shrunk box. The margin leaves the search a band to put its nodes in
+  // (with one cell, a walled corridor's band was too thin for the 0.6 s lattice).
+  double exit_distance(const Aabb& b, const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+    const Eigen::Vector2d lo = b.min.head<2>() + body_reach.head<2>() + Eigen::Vector2d::Constant(kHorizonMargin);
+    const Eigen::Vector2d hi = b.max.head<2>() - body_reach.head<2>() - Eigen::Vector2d::Constant(kHorizonMargin);
+    const Eigen::Vector2d p2 = p.head<2>();
+    const Eigen::Vector3d d = q - p;
+    if (d.norm() < 1e-9 || b.contains(q) || (p2.array() < lo.array()).any() || (p2.array() > hi.array()).any())
+      return kInf;
+    double t = 1.0;
+    for (int a = 0; a < 2; ++a) {
+      if (d[a] > 1e-12) t = std::min(t, (hi[a] - p[a]) / d[a]);
+      if (d[a] < -1e-12) t = std::min(t, (lo[a] - p[a]) / d[a]);
+    }
+    return std::max(0.0, t) * d.norm();
+  }
 
   // ---- body clearance ----
   //
@@ -868,7 +889,15 @@ struct HybridAStar::Impl {
       return done(PlanStatus::InvalidInput, "goal is Aerial but allow_flight is false");
     }
     start_p = st.p;
-    goal_beyond_horizon = (goal - st.p).norm() > params.horizon;
+    // Nodes outside the map's bounds do not fit, so a horizon ring that lies outside them (a
+    // 7.5 m horizon in a 12.8 m window centred on the robot, the goal beyond it) can only be
+    // reached sideways or backwards: the search then explored the whole window (25-30k
+    // expansions, 1-2 s) and ended outside the corridor it was in. The horizon therefore ends
+    // where the line to the goal leaves the bounds (less the body's reach and one cell).
+    // At least 1 m, so that a start at the edge still plans a step.
+    horizon = std::min(params.horizon, std::max(1.0, exit_distance(b, st.p, goal)));
+    res.stats.horizon = horizon;
+    goal_beyond_horizon = (goal - st.p).norm() > horizon;
 
     if (!point_free(st.p))
       return done(PlanStatus::StartInCollision, "the robot body at the start overlaps the inflated map");
@@ -953,7 +982,7 @@ struct HybridAStar::Impl {
           }
         }
       }
-      if (goal_beyond_horizon && (cur.p - start_p).norm() >= params.horizon) {
+      if (goal_beyond_horizon && (cur.p - start_p).norm() >= horizon) {
         res.status = PlanStatus::ApproximateSuccess;
         res.message = "reached the planning horizon";
         res.stats.reached_horizon = true;

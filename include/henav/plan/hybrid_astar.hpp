@@ -163,6 +163,8 @@ struct SearchStats {
   int escalations = 0;              // weight escalations (HybridAStarParams::escalation_expansions)
   bool shot = false;                // the path ends with the analytic one-shot
   bool reached_horizon = false;     // stopped at the horizon (ApproximateSuccess)
+  double horizon = 0.0;             // m, the horizon used: params.horizon, or less where the line
+                                    // to the goal leaves the map's bounds first
   EnergyBreakdown energy{};         // of the returned path (trajectory_energy at 0.05 s)
   double energy_j = 0.0;            // energy.total_j()
 };

@@ -369,6 +369,33 @@ TEST(HybridAStar, PathsSpeedUpToTheLimitFromAnyStartSpeed) {
   }
 }
 
+// A walled corridor whose map ends 6.4 m ahead, the goal 13 m ahead: the 7.5 m horizon ring lies
+// outside the map, where nodes do not fit, so it could only be reached around the walls or not
+// at all (the camera trials explored the whole window for 1-2 s per plan). The horizon now ends
+// where the line to the goal leaves the map.
+TEST(HybridAStar, HorizonEndsWhereTheMapEndsTowardsTheGoal) {
+  const Aabb region{V3(-1.0, -3.0, 0.0), V3(6.4, 3.0, 2.6)};
+  const Scene sc = make_scene({{V3(-1.0, 1.5, 0.0), V3(6.4, 1.6, 2.6)},
+                               {V3(-1.0, -1.6, 0.0), V3(6.4, -1.5, 2.6)},
+                               {V3(2.9, -1.5, 0.0), V3(3.1, 1.5, 1.0)}},
+                              region);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(13, 0, kGround));
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::ApproximateSuccess) << r.message;
+  EXPECT_TRUE(r.stats.reached_horizon);
+  EXPECT_LT(r.stats.horizon, planner.params().horizon);
+  EXPECT_GT(r.stats.horizon, 5.5);
+  EXPECT_EQ(r.stats.escalations, 0);
+  expect_valid_path(r, sc.world, p, planner.params());
+  const V3 end = r.path.back().p;
+  EXPECT_GT(end.x(), 5.0);
+  EXPECT_LT(std::abs(end.y()), 1.5);
+  // A goal inside the map keeps the full horizon.
+  const SearchResult near = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(5, 0, kGround)));
+  EXPECT_DOUBLE_EQ(near.stats.horizon, planner.params().horizon);
+}
+
 // Fast-Planner#185: without a shot the end velocity was taken from the root node.
 TEST(HybridAStar, EndVelocityIsTheLastNodesNotTheRoots) {
   const Scene sc = make_scene({}, Aabb{V3(-1, -3, 0), V3(14, 3, 2.6)});
