@@ -199,21 +199,23 @@ TEST(Campaign, ResultsComeBackInSpecOrder) {
   std::atomic<bool> overlapped{false};
   std::vector<std::size_t> done_seen, sink_seen;
   std::vector<std::uint64_t> finish_order;
-  // Spec 0 does not finish before some later spec has, so finishing order differs from spec order
-  // however the threads are scheduled; the others take longer the earlier they are.
-  std::atomic<int> others_done{0};
-  opt.runner = [&others_done](const TrialSpec& s) {
+  // Spec 0 does not finish before some later spec's finish has been reported, so finishing order
+  // differs from spec order however the threads are scheduled (waiting only for another runner
+  // to return was not enough: under load spec 0's report could still come first); the others
+  // take longer the earlier they are.
+  std::atomic<int> reported{0};
+  opt.runner = [&reported](const TrialSpec& s) {
     if (s.seed == 1) {
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-      while (others_done.load() == 0 && std::chrono::steady_clock::now() < deadline)
+      while (reported.load() == 0 && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
     } else {
       std::this_thread::sleep_for(std::chrono::milliseconds(25 - static_cast<int>(s.seed)));
-      ++others_done;
     }
     return fake_trial(s);
   };
   opt.progress = [&](std::size_t done, std::size_t total, const TrialResult& last) {
+    ++reported;
     if (in_callback.fetch_add(1) != 0) overlapped = true;
     EXPECT_EQ(total, 24u);
     done_seen.push_back(done);
