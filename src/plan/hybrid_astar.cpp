@@ -298,6 +298,7 @@ struct HybridAStar::Impl {
   Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
   bool goal_beyond_horizon = false;
   double horizon = 7.5;  // params.horizon, or less where the map ends first (see search())
+  double tau_scale = 1.0;  // primitive durations x this (0.5 in the boxed-in retry)
   double rho_h = 10.0;
   double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
@@ -599,7 +600,7 @@ struct HybridAStar::Impl {
   bool expand_ground(int cur_idx) {
     const Node cur = nodes[static_cast<std::size_t>(cur_idx)];  // copy: the pool is not resized, but be safe
     const double speed = cur.v.head<2>().norm();
-    const double tau0 = params.max_tau;
+    const double tau0 = params.max_tau * tau_scale;
     const int nd = params.duration_samples;
     Prim prim;
     // Driving: (longitudinal acceleration, yaw rate) about the current heading.
@@ -675,7 +676,7 @@ struct HybridAStar::Impl {
 
   bool expand_aerial(int cur_idx, bool root, const Eigen::Vector3d& start_acc) {
     const Node cur = nodes[static_cast<std::size_t>(cur_idx)];
-    const double tau0 = params.max_tau;
+    const double tau0 = params.max_tau * tau_scale;
     const int nd = params.duration_samples;
     Prim prim;
     prim.count = 1;
@@ -889,6 +890,7 @@ struct HybridAStar::Impl {
       return done(PlanStatus::InvalidInput, "goal is Aerial but allow_flight is false");
     }
     start_p = st.p;
+    tau_scale = 1.0;
     // Nodes outside the map's bounds do not fit, so a horizon ring that lies outside them (a
     // 7.5 m horizon in a 12.8 m window centred on the robot, the goal beyond it) can only be
     // reached sideways or backwards: the search then explored the whole window (25-30k
@@ -941,8 +943,18 @@ struct HybridAStar::Impl {
         return done(c ? PlanStatus::Cancelled : PlanStatus::Timeout,
                            c ? "cancelled" : "deadline passed before a path was found");
       }
-      if (heap.empty())
+      if (heap.empty()) {
+        // Boxed in: obstacles closer than the lattice's smallest step (0.27 m from rest with
+        // 0.6 s primitives), e.g. after an emergency stop in a pocket. Once more with primitives
+        // of half the duration (a quarter of the step), before giving up.
+        if (tau_scale == 1.0 && stats->expansions < params.boxed_in_expansions) {
+          tau_scale = 0.5;
+          stats->boxed_in_retry = true;
+          if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
+          continue;
+        }
         return done(PlanStatus::GoalUnreachable, "open set empty: the goal cannot be reached");
+      }
       std::pop_heap(heap.begin(), heap.end(), std::greater<>());
       const auto [f, idx] = heap.back();
       heap.pop_back();

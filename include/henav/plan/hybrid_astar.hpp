@@ -84,6 +84,10 @@ struct HybridAStarParams {
                                    // consecutive samples are <= resolution / 2 apart
   std::size_t pool_size = 100000;  // nodes (FP allocate_num); running out gives PoolExhausted
   double max_search_time_ms = 0.0; // extra time limit per search; 0 = only the Termination
+  // An open set that empties within this many expansions (the start boxed in closer than the
+  // lattice's smallest step) is searched once more with primitives of half the duration (ours;
+  // 0 = never).
+  std::size_t boxed_in_expansions = 50;
   double near_end_distance = 1.0;  // m (Chebyshev) from the goal: try the one-shot (FP: 1/resolution voxels)
   bool shot_check_feasibility = true;  // reject shots over max_vel / max_acc (FP computes, never rejects)
   // Check a child's primitive for collision only when it is popped or competes for its voxel
@@ -163,6 +167,7 @@ struct SearchStats {
   int escalations = 0;              // weight escalations (HybridAStarParams::escalation_expansions)
   bool shot = false;                // the path ends with the analytic one-shot
   bool reached_horizon = false;     // stopped at the horizon (ApproximateSuccess)
+  bool boxed_in_retry = false;      // searched again with half-duration primitives (boxed_in_expansions)
   double horizon = 0.0;             // m, the horizon used: params.horizon, or less where the line
                                     // to the goal leaves the map's bounds first
   EnergyBreakdown energy{};         // of the returned path (trajectory_energy at 0.05 s)

@@ -396,6 +396,40 @@ TEST(HybridAStar, HorizonEndsWhereTheMapEndsTowardsTheGoal) {
   EXPECT_DOUBLE_EQ(near.stats.horizon, planner.params().horizon);
 }
 
+// A hovering start boxed in 0.2 m from every wall: no 0.6 s primitive from rest (0.27 m or more)
+// fits, so the open set empties at once; the search then tries half-duration primitives before
+// it gives up. (The closed loop's case, a pocket after an emergency stop, has an exit; this box
+// has none, so the result stays GoalUnreachable.)
+TEST(HybridAStar, ABoxedInStartIsSearchedAgainWithShorterPrimitives) {
+  const V3 c(3.0, 0.0, 1.2);
+  const V3 reach = detail::body_reach(RobotBody{}, HybridAStarParams{}.body_margin);
+  const V3 in = reach + V3::Constant(0.2 + 0.1);  // + one cell of map inflation
+  std::vector<BoxSpec> walls;
+  for (int a = 0; a < 3; ++a)
+    for (double s : {-1.0, 1.0}) {
+      V3 lo = c - in - V3::Constant(0.1), hi = c + in + V3::Constant(0.1);
+      if (s < 0) hi[a] = c[a] - in[a];
+      else lo[a] = c[a] + in[a];
+      walls.push_back({lo, hi});
+    }
+  const Scene sc = make_scene(walls, kRegion);
+  PlanningProblem p = ground_problem(*sc.grid, c, V3(6, 0, kGround));
+  p.start.mode = Mode::Aerial;
+  HybridAStarParams params;
+  params.boxed_in_expansions = 0;
+  const SearchResult once = HybridAStar(params).search(p);
+  ASSERT_EQ(once.status, PlanStatus::GoalUnreachable) << once.message;
+  EXPECT_FALSE(once.stats.boxed_in_retry);
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  EXPECT_EQ(r.status, PlanStatus::GoalUnreachable) << r.message;
+  EXPECT_TRUE(r.stats.boxed_in_retry);
+  EXPECT_GT(r.stats.expansions, once.stats.expansions);  // the half-duration children fit
+  // An open start never retries.
+  const SearchResult open = planner.search(ground_problem(*sc.grid, V3(0, 0, kGround), V3(1.5, 0, kGround)));
+  EXPECT_FALSE(open.stats.boxed_in_retry);
+}
+
 // Fast-Planner#185: without a shot the end velocity was taken from the root node.
 TEST(HybridAStar, EndVelocityIsTheLastNodesNotTheRoots) {
   const Scene sc = make_scene({}, Aabb{V3(-1, -3, 0), V3(14, 3, 2.6)});
