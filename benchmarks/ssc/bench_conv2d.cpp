@@ -17,7 +17,8 @@ using namespace henav::ssc;
 
 constexpr double kPeakPerCore = 222.0;
 
-void run_conv2d(benchmark::State& state, henav::ssc::testing::Conv2dCase c, Isa isa, int threads) {
+void run_conv2d(benchmark::State& state, henav::ssc::testing::Conv2dCase c, Isa isa, int threads,
+                ConvAlgorithm algo = ConvAlgorithm::Auto) {
   std::mt19937 rng(1);
   Conv2dParams p;
   p.in_channels = c.cin;
@@ -26,6 +27,7 @@ void run_conv2d(benchmark::State& state, henav::ssc::testing::Conv2dCase c, Isa 
   p.padding = c.padding;
   p.dilation = c.dilation;
   p.activation = Activation::leaky_relu(0.01f);
+  p.algorithm = algo;
   const std::size_t nw = static_cast<std::size_t>(c.cout) * c.cin * c.kernel * c.kernel;
   Conv2d conv = Conv2d::create(p, henav::ssc::testing::random_vector(nw, rng, -0.05f, 0.05f),
                                henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout), rng));
@@ -61,15 +63,25 @@ const bool registered = [] {
     for (Isa isa : {Isa::Avx512, Isa::Avx2}) {
       if (detect_isa() < isa) continue;
       for (int t : {1, 2}) {
-        const std::string name = std::string("Conv2d/") + c.name + "/" + std::string(to_string(isa)) + "/t" + std::to_string(t);
-        benchmark::RegisterBenchmark(name.c_str(), run_conv2d, c, isa, t)->UseRealTime()->Unit(benchmark::kMillisecond);
+        const std::string base = std::string("Conv2d/") + c.name + "/" + std::string(to_string(isa));
+        if (c.kernel == 3 && c.dilation == 1) {  // both fast algorithms: Auto picks one of them
+          for (ConvAlgorithm a : {ConvAlgorithm::Direct, ConvAlgorithm::Winograd2x2, ConvAlgorithm::Winograd4x4}) {
+            const char* an = a == ConvAlgorithm::Direct ? "/direct" : a == ConvAlgorithm::Winograd2x2 ? "/winograd2x2" : "/winograd4x4";
+            const std::string name = base + an + "/t" + std::to_string(t);
+            benchmark::RegisterBenchmark(name.c_str(), run_conv2d, c, isa, t, a)->UseRealTime()->Unit(benchmark::kMillisecond);
+          }
+        } else {
+          const std::string name = base + "/t" + std::to_string(t);
+          benchmark::RegisterBenchmark(name.c_str(), run_conv2d, c, isa, t, ConvAlgorithm::Auto)
+              ->UseRealTime()->Unit(benchmark::kMillisecond);
+        }
       }
     }
   }
   // The reference on one small real shape, for scale.
   for (const auto& c : henav::ssc::testing::conv2d_cases())
     if (std::string(c.name) == "down4_512to512_16x16")
-      benchmark::RegisterBenchmark("Conv2d/down4_512to512_16x16/ref/t1", run_conv2d, c, Isa::Scalar, 1)
+      benchmark::RegisterBenchmark("Conv2d/down4_512to512_16x16/ref/t1", run_conv2d, c, Isa::Scalar, 1, ConvAlgorithm::Auto)
           ->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(1);
   return true;
 }();

@@ -105,13 +105,15 @@ CrissCrossAttentionWeights cca_weights(const Weights& w, const std::string& p) {
   return c;
 }
 
-Conv2d conv2d(const Weights& w, const std::string& p, int in, int out, int k, Activation act) {
+Conv2d conv2d(const Weights& w, const std::string& p, int in, int out, int k, Activation act,
+              ConvAlgorithm algo = ConvAlgorithm::Auto) {
   Conv2dParams cp;
   cp.in_channels = in;
   cp.out_channels = out;
   cp.kernel = k;
   cp.padding = k / 2;
   cp.activation = act;
+  cp.algorithm = algo;
   return Conv2d::create(cp, w(p + ".weight"), w(p + ".bias"));
 }
 
@@ -267,9 +269,13 @@ LbscnetGraph::LbscnetGraph(const WeightFile& file, const LbscnetOptions& options
   const int dci[9] = {Z + S, U[0], U[1], U[2], U[3], U[3] + U[4], U[2] + U[3], U[1] + U[2], U[0] + U[1]};
   const int dco[9] = {U[0], U[1], U[2], U[3], U[4], U[3], U[2], U[1], U[1]};
   const Activation leaky = Activation::leaky_relu(0.01f);
+  // Encoder (inc, down1..4): Winograd F(2x2) (ConvAlgorithm::Auto). Decoder (up1..4, 51 of the
+  // 92 GMAC), whose rounding error reaches only the logits: F(4x4), 1.5x faster still. F(4x4) in
+  // the encoder breaks the full-grid parity tolerance of the x3f stage (docs/ssc/ops.md).
   for (int i = 0; i < 9; ++i) {
-    dc_[i][0] = conv2d(w, dcn[i] + ".0", dci[i], dco[i], 3, leaky);
-    dc_[i][1] = conv2d(w, dcn[i] + ".3", dco[i], dco[i], 3, leaky);
+    const ConvAlgorithm algo = i >= 5 ? ConvAlgorithm::Winograd4x4 : ConvAlgorithm::Auto;
+    dc_[i][0] = conv2d(w, dcn[i] + ".0", dci[i], dco[i], 3, leaky, algo);
+    dc_[i][1] = conv2d(w, dcn[i] + ".3", dco[i], dco[i], 3, leaky, algo);
   }
   for (auto& p : pool2_) p = MaxPoolOp::create({2, 2});
   for (auto& u : up_) u = UpsampleBilinearOp::create({2});

@@ -43,6 +43,12 @@ void check_weights(const char* op, std::size_t expected_w, std::size_t got_w, in
 
 bool aligned64(const void* p) { return reinterpret_cast<std::uintptr_t>(p) % 64 == 0; }
 
+// ConvAlgorithm::Auto picks Winograd F(2x2, 3x3) for outputs with at least this many pixels
+// (measured faster than direct on every LBSCNet shape down to 16x16, docs/ssc/ops.md); smaller
+// maps run direct. F(4x4, 3x3) is faster still but only on request: used for every layer it
+// breaks the full-grid semantickitti parity tolerance (docs/ssc/ops.md).
+constexpr std::int64_t kWinogradMinPixels = 16 * 16;
+
 }  // namespace
 
 // ---------------------------------------------------------------- BatchNorm folding
@@ -86,13 +92,65 @@ void fold_batch_norm(const BatchNormParams& bn, int out_channels, std::vector<fl
 namespace detail {
 
 void ConvCore::init(const ConvProblem& geometry, std::vector<float> weight,
-                    std::vector<float> bias, const BatchNormParams* bn) {
+                    std::vector<float> bias, const BatchNormParams* bn, ConvAlgorithm algorithm) {
   p_ = geometry;
+  algorithm_ = algorithm;
   weight_ = std::move(weight);
   bias_ = std::move(bias);
   if (bn != nullptr) fold_batch_norm(*bn, p_.cout, weight_, bias_);
   if (bias_.empty()) bias_.assign(static_cast<std::size_t>(p_.cout), 0.0f);
-  // Pack [cb_out][cb_in][tap][16 ci][16 co], zero-padded.
+  // The direct kernels' packing is built at prepare time, only when a direct kernel is chosen.
+  AlignedFloats().swap(packed_);
+  const int cbo = round_up_channels(p_.cout) / kChannelBlock;
+  packed_bias_.assign(static_cast<std::size_t>(cbo) * kChannelBlock, 0.0f);
+  for (int co = 0; co < p_.cout; ++co) packed_bias_[static_cast<std::size_t>(co)] = bias_[static_cast<std::size_t>(co)];
+  winograd_.clear();
+  winograd_zero_.clear();
+  winograd_m_ = 0;
+  p_.weight = weight_.data();
+  p_.bias = bias_.data();
+  p_.packed = nullptr;
+  p_.packed_bias = packed_bias_.data();
+  p_.winograd = nullptr;
+  p_.winograd_zero_bias = nullptr;
+}
+
+// U = G g G^T per (co, ci) for F(m x m, 3x3), in double, rounded once; packed
+// [(m+2)^2 positions][cbo][cbi][16 ci][16 co]. Built at prepare time for the m chosen.
+void ConvCore::build_winograd(int m) {
+  if (winograd_m_ == m) return;
+  static constexpr double kG2[4][3] = {{1, 0, 0}, {0.5, 0.5, 0.5}, {0.5, -0.5, 0.5}, {0, 0, 1}};
+  static constexpr double kG4[6][3] = {{1.0 / 4, 0, 0},           {-1.0 / 6, -1.0 / 6, -1.0 / 6},
+                                       {-1.0 / 6, 1.0 / 6, -1.0 / 6}, {1.0 / 24, 1.0 / 12, 1.0 / 6},
+                                       {1.0 / 24, -1.0 / 12, 1.0 / 6}, {0, 0, 1}};
+  const int alpha = m + 2;
+  const auto G = [&](int r, int c) { return m == 2 ? kG2[r][c] : kG4[r][c]; };
+  const int cbi = round_up_channels(p_.cin) / kChannelBlock;
+  const int cbo = round_up_channels(p_.cout) / kChannelBlock;
+  const std::size_t pos_stride = static_cast<std::size_t>(cbo) * cbi * kChannelBlock * kChannelBlock;
+  AlignedFloats().swap(winograd_);
+  winograd_.assign(static_cast<std::size_t>(alpha) * alpha * pos_stride, 0.0f);
+  for (int co = 0; co < p_.cout; ++co)
+    for (int ci = 0; ci < p_.cin; ++ci) {
+      const float* g = weight_.data() + (static_cast<std::size_t>(co) * p_.cin + ci) * 9;
+      double gt[6][3];  // G g
+      for (int r = 0; r < alpha; ++r)
+        for (int c = 0; c < 3; ++c) gt[r][c] = G(r, 0) * g[c] + G(r, 1) * g[3 + c] + G(r, 2) * g[6 + c];
+      for (int r = 0; r < alpha; ++r)
+        for (int c = 0; c < alpha; ++c) {
+          const double u = gt[r][0] * G(c, 0) + gt[r][1] * G(c, 1) + gt[r][2] * G(c, 2);
+          const std::size_t dst = static_cast<std::size_t>(r * alpha + c) * pos_stride +
+                                  ((static_cast<std::size_t>(co / kChannelBlock) * cbi + ci / kChannelBlock) *
+                                       kChannelBlock + ci % kChannelBlock) * kChannelBlock + co % kChannelBlock;
+          winograd_[dst] = static_cast<float>(u);
+        }
+    }
+  winograd_zero_.assign(static_cast<std::size_t>(cbo) * kChannelBlock, 0.0f);
+  winograd_m_ = m;
+}
+
+// Pack [cb_out][cb_in][tap][16 ci][16 co], zero-padded, for the direct kernels.
+void ConvCore::build_packed() {
   const int cbi = round_up_channels(p_.cin) / kChannelBlock;
   const int cbo = round_up_channels(p_.cout) / kChannelBlock;
   const int taps = p_.taps();
@@ -106,12 +164,11 @@ void ConvCore::init(const ConvProblem& geometry, std::vector<float> weight,
                   kChannelBlock + ci % kChannelBlock) * kChannelBlock) + co % kChannelBlock;
         packed_[dst] = weight_[src];
       }
-  packed_bias_.assign(static_cast<std::size_t>(cbo) * kChannelBlock, 0.0f);
-  for (int co = 0; co < p_.cout; ++co) packed_bias_[static_cast<std::size_t>(co)] = bias_[static_cast<std::size_t>(co)];
-  p_.weight = weight_.data();
-  p_.bias = bias_.data();
-  p_.packed = packed_.data();
-  p_.packed_bias = packed_bias_.data();
+}
+
+bool ConvCore::winograd_possible() const noexcept {
+  return p_.kd == 1 && p_.kh == 3 && p_.kw == 3 && p_.dh == 1 && p_.dw == 1 && p_.sh == 1 && p_.sw == 1 &&
+         p_.sd == 1 && p_.pd == 0;
 }
 
 void ConvCore::prepare(const char* op, bool three_d, const Context& ctx, const TensorView& in,
@@ -146,6 +203,50 @@ void ConvCore::prepare(const char* op, bool three_d, const Context& ctx, const T
     } else if (unit_stride && ctx.isa() == Isa::Avx2) {
       kernel_ = &conv_f32_avx2_direct;
       variant_ = "conv_f32_avx2_direct";
+    }
+    const std::int64_t px = std::int64_t{out.shape().h} * out.shape().w;
+    int m = 0;
+    if (!three_d && winograd_possible() && kernel_ != &conv_f32_ref) {
+      if (algorithm_ == ConvAlgorithm::Winograd2x2) m = 2;
+      else if (algorithm_ == ConvAlgorithm::Winograd4x4) m = 4;
+      else if (algorithm_ == ConvAlgorithm::Auto) m = px >= kWinogradMinPixels ? 2 : 0;
+    }
+    if (m != 0) {
+      build_winograd(m);
+      const int cbi = in.channel_blocks(), cbo = out.channel_blocks();
+      // Tiles per work item: V and M of one item ((m+2)^2 positions x (cin + cout) x tiles
+      // floats) near 1 MiB, between 24 and 120 tiles, a multiple of 6 (the GEMM tile width).
+      const std::int64_t per_tile = std::int64_t{m + 2} * (m + 2) * (cbi + cbo) * kChannelBlock * 4;
+      int tiles = static_cast<int>(std::clamp<std::int64_t>((1 << 20) / per_tile, 24, 120));
+      tiles -= tiles % 6;
+      // Small maps: at least one work item per thread.
+      const std::int64_t total = std::int64_t{(out.shape().h + m - 1) / m} * ((out.shape().w + m - 1) / m);
+      tiles = static_cast<int>(std::max<std::int64_t>(1, std::min<std::int64_t>(tiles, (total + ctx.threads - 1) / ctx.threads)));
+      p_.winograd_tiles = tiles;
+      p_.winograd = winograd_.data();
+      p_.winograd_zero_bias = winograd_zero_.data();
+      const std::size_t need = static_cast<std::size_t>(ctx.threads) * static_cast<std::size_t>((m + 2) * (m + 2)) *
+                               static_cast<std::size_t>(cbi + cbo) * static_cast<std::size_t>(tiles) * kChannelBlock;
+      if (workspace_.size() < need) workspace_.assign(need, 0.0f);
+      p_.workspace = workspace_.data();
+      const bool avx512 = ctx.isa() == Isa::Avx512;
+      if (m == 2) {
+        kernel_ = avx512 ? &conv2d_f32_avx512_winograd2x2 : &conv2d_f32_avx2_winograd2x2;
+        variant_ = avx512 ? "conv2d_f32_avx512_winograd2x2" : "conv2d_f32_avx2_winograd2x2";
+      } else {
+        kernel_ = avx512 ? &conv2d_f32_avx512_winograd4x4 : &conv2d_f32_avx2_winograd4x4;
+        variant_ = avx512 ? "conv2d_f32_avx512_winograd4x4" : "conv2d_f32_avx2_winograd4x4";
+      }
+    }
+    // Keep only the weight form the chosen kernel reads (the reference reads p_.weight).
+    const bool direct = kernel_ == &conv_f32_avx512_direct || kernel_ == &conv_f32_avx2_direct;
+    if (direct && packed_.empty()) build_packed();
+    if (m != 0) AlignedFloats().swap(packed_);
+    p_.packed = packed_.empty() ? nullptr : packed_.data();
+    if (m == 0 && winograd_m_ != 0) {
+      AlignedFloats().swap(winograd_);
+      winograd_m_ = 0;
+      p_.winograd = nullptr;
     }
 #endif
   }
@@ -189,7 +290,7 @@ Conv2d Conv2d::create(const Conv2dParams& params, std::vector<float> weight,
   c.params_ = params;
   c.core_.init(geometry(params.in_channels, params.out_channels, 1, params.kernel, 0,
                         params.padding, 1, params.dilation, params.activation),
-               std::move(weight), std::move(bias), bn);
+               std::move(weight), std::move(bias), bn, params.algorithm);
   return c;
 }
 

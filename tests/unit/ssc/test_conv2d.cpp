@@ -51,6 +51,7 @@ TEST_P(Conv2dShapes, VariantsMatchReference) {
     p.padding = c.padding;
     p.dilation = c.dilation;
     p.activation = act;
+    p.algorithm = ConvAlgorithm::Direct;  // Winograd: Conv2dWinograd.MatchesReference
     auto w = henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout) * c.cin * k * k, rng,
                                                -wscale, wscale);
     auto b = henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout), rng);
@@ -245,3 +246,120 @@ TEST(Conv2d, ConsumesChannelSlicesOfOneBuffer) {
 }
 
 }  // namespace
+
+// Winograd F(2x2, 3x3) and F(4x4, 3x3) against the reference: every 3x3 dilation-1 case of
+// the table (forced, small maps) plus shapes that Auto sends to Winograd F(2x2) (>= 16x16
+// outputs) and large maps forced to F(4x4), many work items, odd sizes, batch 2, padding 0 / 1 / 2 and
+// channel counts off the 16-blocks. Same tolerances as the direct kernels.
+TEST(Conv2dWinograd, MatchesReference) {
+  const std::uint32_t seed = henav::ssc::testing::test_seed();
+  SCOPED_TRACE(::testing::Message() << "HENAV_TEST_SEED=" << seed);
+  std::mt19937 rng(seed);
+  struct Case {
+    std::string name;
+    int n, cin, cout, h, w, pad;
+    ConvAlgorithm algo;
+  };
+  std::vector<Case> cases;
+  for (const auto& c : henav::ssc::testing::conv2d_cases())
+    if (!c.large && c.kernel == 3 && c.dilation == 1)
+      for (ConvAlgorithm a : {ConvAlgorithm::Winograd2x2, ConvAlgorithm::Winograd4x4})
+        cases.push_back({c.name, 1, c.cin, c.cout, c.h, c.w, c.padding, a});
+  cases.push_back({"auto_16to16_70x66", 1, 16, 16, 70, 66, 1, ConvAlgorithm::Auto});
+  cases.push_back({"auto_24to16_16x17", 1, 24, 16, 16, 17, 1, ConvAlgorithm::Auto});
+  cases.push_back({"auto_batch2_20to40_65x64", 2, 20, 40, 65, 64, 1, ConvAlgorithm::Auto});
+  cases.push_back({"auto_64to48_64x97", 1, 64, 48, 64, 97, 1, ConvAlgorithm::Auto});
+  cases.push_back({"auto_16to24_130x129", 1, 16, 24, 130, 129, 1, ConvAlgorithm::Auto});
+  cases.push_back({"f4_16to24_130x129", 1, 16, 24, 130, 129, 1, ConvAlgorithm::Winograd4x4});
+  cases.push_back({"f4_batch2_32to16_128x131", 2, 32, 16, 128, 131, 1, ConvAlgorithm::Winograd4x4});
+  cases.push_back({"f4_64to48_64x97", 1, 64, 48, 64, 97, 1, ConvAlgorithm::Winograd4x4});
+  for (ConvAlgorithm a : {ConvAlgorithm::Winograd2x2, ConvAlgorithm::Winograd4x4}) {
+    cases.push_back({"pad2_16to32_9x10", 1, 16, 32, 9, 10, 2, a});
+    cases.push_back({"pad0_33to17_3x5", 1, 33, 17, 3, 5, 0, a});
+    cases.push_back({"odd_48to20_23x37", 1, 48, 20, 23, 37, 1, a});
+  }
+  const auto acts = {Activation::none(), Activation::relu(), Activation::leaky_relu(0.01f)};
+  for (const Case& c : cases) {
+    int act_i = 0;
+    for (const Activation act : acts) {
+      // The big cases run with one activation only, to keep the suite fast.
+      if (std::int64_t{c.cin} * c.cout * c.h * c.w > 2'000'000 && act_i++ > 0) break;
+      SCOPED_TRACE(::testing::Message() << "case=" << c.name << " algorithm=" << static_cast<int>(c.algo)
+                                        << " activation=" << to_string(act.kind));
+      Conv2dParams p;
+      p.in_channels = c.cin;
+      p.out_channels = c.cout;
+      p.kernel = 3;
+      p.padding = c.pad;
+      p.activation = act;
+      p.algorithm = c.algo;
+      const float wscale = 1.0f / std::sqrt(static_cast<float>(c.cin * 9));
+      auto w = henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout) * c.cin * 9, rng, -wscale, wscale);
+      auto b = henav::ssc::testing::random_vector(static_cast<std::size_t>(c.cout), rng);
+      Conv2d conv = Conv2d::create(p, w, b);
+      const Shape is{c.n, c.cin, 1, c.h, c.w};
+      const Shape os = conv.output_shape(is);
+      DenseBuffer in(Layout::Nchw, is), ref(Layout::Nchw, os);
+      henav::ssc::testing::fill_random(in.view, rng);
+      Context rctx;
+      rctx.force_reference = true;
+      conv.prepare(rctx, in.view, ref.view);
+      conv.run();
+      DenseBuffer bin(Layout::Nc16hw, is);
+      reorder(in.view, bin.view);
+      const bool f4 = c.algo == ConvAlgorithm::Winograd4x4;
+      for (const Isa isa : {Isa::Avx512, Isa::Avx2}) {
+        if (detect_isa() < isa) continue;
+        for (int threads : {1, 2}) {
+          SCOPED_TRACE(::testing::Message() << "isa=" << to_string(isa) << " threads=" << threads);
+          DenseBuffer bout(Layout::Nc16hw, os);
+          henav::ssc::fill(bout.view, std::numeric_limits<float>::quiet_NaN());
+          Context ctx;
+          ctx.max_isa = isa;
+          ctx.threads = threads;
+          conv.prepare(ctx, bin.view, bout.view);
+          const std::string expected = std::string("conv2d_f32_") + (isa == Isa::Avx512 ? "avx512" : "avx2") +
+                                       (f4 ? "_winograd4x4" : "_winograd2x2");
+          EXPECT_EQ(std::string(conv.variant()), expected);
+          conv.run();
+          const auto e = henav::ssc::testing::compare(ref.view, bout.view);
+          EXPECT_EQ(e.nonfinite, 0) << e.str();
+          EXPECT_LE(e.max_abs, kRelTol * std::max(1.0, e.scale)) << e.str();
+          EXPECT_LE(e.nmse, kNmseTol) << e.str();
+          EXPECT_TRUE(henav::ssc::testing::padding_is_zero(bout.view));
+        }
+      }
+    }
+  }
+}
+
+// ConvAlgorithm::Direct keeps the direct kernel on a map Auto would send to Winograd, and a
+// 1x1 or dilated conv never uses Winograd.
+TEST(Conv2dWinograd, AlgorithmChoice) {
+  if (detect_isa() < Isa::Avx2) GTEST_SKIP() << "no SIMD kernels on this CPU";
+  const Shape is{1, 16, 1, 64, 64};
+  DenseBuffer bin(Layout::Nc16hw, is), bout(Layout::Nc16hw, is);
+  Context ctx;
+  const bool avx512 = detect_isa() >= Isa::Avx512;
+  auto variant = [&](int k, int dil, ConvAlgorithm a) {
+    Conv2dParams p;
+    p.in_channels = p.out_channels = 16;
+    p.kernel = k;
+    p.padding = dil * (k / 2);
+    p.dilation = dil;
+    p.algorithm = a;
+    Conv2d c = Conv2d::create(p, std::vector<float>(static_cast<std::size_t>(256 * k * k), 0.1f), {});
+    c.prepare(ctx, bin.view, bout.view);
+    return std::string(c.variant());
+  };
+  const std::string direct = avx512 ? "conv_f32_avx512_direct" : "conv_f32_avx2_direct";
+  const std::string wino = avx512 ? "conv2d_f32_avx512_winograd2x2" : "conv2d_f32_avx2_winograd2x2";
+  const std::string wino4 = avx512 ? "conv2d_f32_avx512_winograd4x4" : "conv2d_f32_avx2_winograd4x4";
+  EXPECT_EQ(variant(3, 1, ConvAlgorithm::Auto), wino);
+  EXPECT_EQ(variant(3, 1, ConvAlgorithm::Winograd2x2), wino);
+  EXPECT_EQ(variant(3, 1, ConvAlgorithm::Direct), direct);
+  EXPECT_EQ(variant(3, 1, ConvAlgorithm::Winograd4x4), wino4);
+  EXPECT_EQ(variant(1, 1, ConvAlgorithm::Winograd2x2), direct);
+  EXPECT_EQ(variant(1, 1, ConvAlgorithm::Winograd4x4), direct);
+  EXPECT_EQ(variant(3, 2, ConvAlgorithm::Winograd4x4), direct);
+}

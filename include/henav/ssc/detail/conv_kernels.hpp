@@ -21,6 +21,13 @@ struct ConvProblem {
   // zero in padded channels; bias padded to round_up(cout, 16).
   const float* packed = nullptr;
   const float* packed_bias = nullptr;
+  // Winograd F(m x m, 3x3), m = 2 or 4 (2-D 3x3, stride 1, dilation 1 only): U = G g G^T
+  // packed as [(m+2)^2][cout/16][cin/16][16 ci][16 co], a zero bias of round_up(cout, 16),
+  // tiles per work item and the per-thread workspace (conv_winograd_impl.hpp), set by ConvCore.
+  const float* winograd = nullptr;
+  const float* winograd_zero_bias = nullptr;
+  float* workspace = nullptr;
+  int winograd_tiles = 0;
 
   int taps() const noexcept { return kd * kh * kw; }
   Shape output_shape(const Shape& in) const noexcept {
@@ -41,5 +48,14 @@ void conv_f32_avx512_direct(const ConvProblem& p, const TensorView& in, const Te
                             int threads) noexcept;
 void conv_f32_avx2_direct(const ConvProblem& p, const TensorView& in, const TensorView& out,
                           int threads) noexcept;
+// Winograd F(2x2, 3x3) / F(4x4, 3x3) on Nc16hw (need p.winograd and p.workspace).
+void conv2d_f32_avx512_winograd2x2(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                   int threads) noexcept;
+void conv2d_f32_avx2_winograd2x2(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                 int threads) noexcept;
+void conv2d_f32_avx512_winograd4x4(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                   int threads) noexcept;
+void conv2d_f32_avx2_winograd4x4(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                 int threads) noexcept;
 
 }  // namespace henav::ssc::detail

@@ -2,10 +2,16 @@
 // Conv2d: stride 1, k x k (LBSCNet uses 3x3 pad 1 and 1x1), bias, optional folded BatchNorm
 // and fused ReLU / LeakyReLU.
 //
-// Lifecycle: create (validate, fold BN, pack weights) -> prepare (check shapes and layouts,
-// choose the variant, bind buffers) -> run (noexcept, allocates nothing, writes the bound
-// output). Variants, chosen at prepare from ctx.isa() and the layouts:
+// Lifecycle: create (validate, fold BN) -> prepare (check shapes and layouts, choose the
+// variant, pack the weights in the form that variant reads and drop the other fast form, bind
+// buffers) -> run (noexcept, allocates nothing, writes the bound output). Variants, chosen at prepare from ctx.isa() and the layouts:
 //   conv_f32_avx512_direct / conv_f32_avx2_direct   Nc16hw in and out
+//   conv2d_f32_{avx512,avx2}_winograd2x2            Nc16hw, 3x3, dilation 1, output >= 16x16
+//   conv2d_f32_{avx512,avx2}_winograd4x4            ... only when ConvAlgorithm asks for it;
+//                                                   2.25x / 4x fewer multiplies; the
+//                                                   transformed weights and a per-thread
+//                                                   workspace are built in prepare (owned by
+//                                                   the op, touched there)
 //   conv_f32_ref                                    any layout (Nchw, or blocked on CPUs
 //                                                   without AVX2, or ctx.force_reference)
 // Weight layout: PyTorch [out][in][k][k]; bias [out] (empty means zero).
@@ -22,12 +28,18 @@
 
 namespace henav::ssc {
 
+// Which fast kernel a Conv2d may use (the reference is still chosen by ctx.force_reference or
+// the layout).
+// Auto: F(2x2) for outputs >= 16x16, direct below; F(4x4) only when asked for (about 10x the
+// rounding error of F(2x2)); 1x1 and dilated convs always run direct.
+enum class ConvAlgorithm : std::uint8_t { Auto = 0, Direct = 1, Winograd2x2 = 2, Winograd4x4 = 3 };
+
 namespace detail {
 // Shared by Conv2d and Conv3d: owns the weights in both the reference and the packed form.
 class ConvCore {
  public:
   void init(const ConvProblem& geometry, std::vector<float> weight, std::vector<float> bias,
-            const BatchNormParams* bn);
+            const BatchNormParams* bn, ConvAlgorithm algorithm = ConvAlgorithm::Auto);
   void prepare(const char* op, bool three_d, const Context& ctx, const TensorView& in,
                const TensorView& out);
   void run() const noexcept { kernel_(p_, in_, out_, threads_); }
@@ -35,9 +47,15 @@ class ConvCore {
   const ConvProblem& problem() const noexcept { return p_; }
 
  private:
+  bool winograd_possible() const noexcept;
+  void build_winograd(int m);
+  void build_packed();
   ConvProblem p_{};
   std::vector<float> weight_, bias_;
   AlignedFloats packed_, packed_bias_;
+  AlignedFloats winograd_, winograd_zero_, workspace_;  // empty unless Winograd is chosen
+  int winograd_m_ = 0;                                  // the F(m x m) winograd_ holds (0: none)
+  ConvAlgorithm algorithm_ = ConvAlgorithm::Auto;
   TensorView in_{}, out_{};
   ConvKernel kernel_ = &conv_f32_ref;
   const char* variant_ = "conv_f32_ref";
@@ -52,6 +70,7 @@ struct Conv2dParams {
   int padding = 1;   // 0..kernel-1 (LBSCNet: kernel/2, "same")
   int dilation = 1;  // 1..4
   Activation activation{};  // None, Relu or LeakyRelu (Sigmoid is not fusable)
+  ConvAlgorithm algorithm = ConvAlgorithm::Auto;  // Winograd needs kernel 3, dilation 1 (else direct)
 
   HENAV_API Status validate() const;
 };

@@ -3,6 +3,7 @@
 #include <immintrin.h>
 
 #include "henav/ssc/detail/conv_direct_impl.hpp"
+#include "henav/ssc/detail/conv_winograd_impl.hpp"
 
 namespace henav::ssc::detail {
 namespace {
@@ -18,6 +19,9 @@ struct Avx2 {
   static V broadcast(const float* p) noexcept { return _mm256_broadcast_ss(p); }
   static V set1(float s) noexcept { return _mm256_set1_ps(s); }
   static V fma(V a, V b, V c) noexcept { return _mm256_fmadd_ps(a, b, c); }
+  static V add(V a, V b) noexcept { return _mm256_add_ps(a, b); }
+  static V sub(V a, V b) noexcept { return _mm256_sub_ps(a, b); }
+  static V mul(V a, V b) noexcept { return _mm256_mul_ps(a, b); }
   static V relu(V v) noexcept { return _mm256_max_ps(v, _mm256_setzero_ps()); }
   static V leaky(V v, V s) noexcept {
     const V neg = _mm256_cmp_ps(v, _mm256_setzero_ps(), _CMP_LT_OQ);
@@ -32,4 +36,15 @@ void conv_f32_avx2_direct(const ConvProblem& p, const TensorView& in, const Tens
   conv_direct::run<Avx2>(p, in, out, threads);
 }
 
+}  // namespace henav::ssc::detail
+
+namespace henav::ssc::detail {
+void conv2d_f32_avx2_winograd2x2(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                 int threads) noexcept {
+  conv_winograd::run<Avx2, 2>(p, in, out, threads);
+}
+void conv2d_f32_avx2_winograd4x4(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                 int threads) noexcept {
+  conv_winograd::run<Avx2, 4>(p, in, out, threads);
+}
 }  // namespace henav::ssc::detail

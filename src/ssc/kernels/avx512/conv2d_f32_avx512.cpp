@@ -5,6 +5,7 @@
 #include <immintrin.h>
 
 #include "henav/ssc/detail/conv_direct_impl.hpp"
+#include "henav/ssc/detail/conv_winograd_impl.hpp"
 
 namespace henav::ssc::detail {
 namespace {
@@ -20,6 +21,9 @@ struct Avx512 {
   static V broadcast(const float* p) noexcept { return _mm512_set1_ps(*p); }
   static V set1(float s) noexcept { return _mm512_set1_ps(s); }
   static V fma(V a, V b, V c) noexcept { return _mm512_fmadd_ps(a, b, c); }
+  static V add(V a, V b) noexcept { return _mm512_add_ps(a, b); }
+  static V sub(V a, V b) noexcept { return _mm512_sub_ps(a, b); }
+  static V mul(V a, V b) noexcept { return _mm512_mul_ps(a, b); }
   // Masked move rather than _mm512_max_ps: GCC 12 warns (falsely) inside max_ps's expansion.
   static V relu(V v) noexcept {
     return _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(v, _mm512_setzero_ps(), _CMP_GT_OQ), v);
@@ -37,4 +41,15 @@ void conv_f32_avx512_direct(const ConvProblem& p, const TensorView& in, const Te
   conv_direct::run<Avx512>(p, in, out, threads);
 }
 
+}  // namespace henav::ssc::detail
+
+namespace henav::ssc::detail {
+void conv2d_f32_avx512_winograd2x2(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                   int threads) noexcept {
+  conv_winograd::run<Avx512, 2>(p, in, out, threads);
+}
+void conv2d_f32_avx512_winograd4x4(const ConvProblem& p, const TensorView& in, const TensorView& out,
+                                   int threads) noexcept {
+  conv_winograd::run<Avx512, 4>(p, in, out, threads);
+}
 }  // namespace henav::ssc::detail
