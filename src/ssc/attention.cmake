@@ -9,7 +9,8 @@ list(APPEND HENAV_SSC_SOURCES
   kernels/ref/cca_ref.cpp)
 
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set(_henav_att_avx512 kernels/avx512/cca_f32_avx512.cpp kernels/avx512/head_argmax_f64_avx512.cpp)
+  set(_henav_att_avx512 kernels/avx512/cca_f32_avx512.cpp kernels/avx512/head_argmax_f64_avx512.cpp
+                        kernels/avx512/head_argmax_f32_avx512.cpp)
   set(_henav_att_avx2 kernels/avx2/cca_f32_avx2.cpp)
   list(APPEND HENAV_SSC_SOURCES ${_henav_att_avx512} ${_henav_att_avx2})
   henav_ssc_isa_sources(avx512 ${_henav_att_avx512})

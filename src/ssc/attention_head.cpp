@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "henav/core/error.hpp"
@@ -13,6 +14,10 @@ namespace henav::ssc {
 namespace detail {
 void head_logits_f64_avx512(const double* wt, const double* bias, int cin, int opad,
                             const double* xg, int pixels, float* logits) noexcept;
+void head_logits_f32_avx512(const float* wt, const float* bias, int cin, int opad, const float* xg, int pixels,
+                            float* logits) noexcept;
+bool head_decide_checked_f32_avx512(const float* l, int classes, int depth, float err,
+                                    std::uint8_t* labels) noexcept;
 }  // namespace detail
 
 namespace {
@@ -58,6 +63,33 @@ void decide(const float* l, int classes, int depth, std::uint8_t* labels, float*
   }
 }
 
+// Labels of one cell from float logits whose every value is within `err` of the exact one:
+// a z whose best class beats the runner-up by more than 2 err (plus rounding room for the
+// reference's double -> float step) gets the label the exact logits would give; returns false
+// when some z is too close to call (the caller then recomputes the cell exactly).
+bool decide_checked(const float* l, int classes, int depth, double err, std::uint8_t* labels) noexcept {
+  bool all = true;
+  for (int z = 0; z < depth; ++z) {
+    int best = 0;
+    float bv = l[z], sv = -std::numeric_limits<float>::infinity();
+    for (int k = 1; k < classes; ++k) {
+      const float v = l[k * depth + z];
+      if (v > bv) {
+        sv = bv;
+        bv = v;
+        best = k;
+      } else if (v > sv) {
+        sv = v;
+      }
+    }
+    const double margin = static_cast<double>(bv) - static_cast<double>(sv);
+    const double room = 2.0 * err + 0x1p-21 * (std::fabs(static_cast<double>(bv)) + std::fabs(static_cast<double>(sv)));
+    if (!(margin > room)) all = false;
+    labels[z] = static_cast<std::uint8_t>(best);
+  }
+  return all;
+}
+
 }  // namespace
 
 Status HeadArgmaxParams::validate() const {
@@ -87,10 +119,30 @@ HeadArgmax HeadArgmax::create(const HeadArgmaxParams& params, std::vector<float>
   h.opad_ = static_cast<int>((out + 31) / 32 * 32);
   h.wt_.assign(cin * static_cast<std::size_t>(h.opad_), 0.0);
   h.bt_.assign(static_cast<std::size_t>(h.opad_), 0.0);
+  h.wt32_.assign(cin * static_cast<std::size_t>(h.opad_), 0.0f);
+  h.bt32_.assign(static_cast<std::size_t>(h.opad_), 0.0f);
+  double wmax = 0, bmax = 0;
   for (std::size_t o = 0; o < out; ++o) {
     h.bt_[o] = h.bias_[o];
-    for (std::size_t ci = 0; ci < cin; ++ci) h.wt_[ci * static_cast<std::size_t>(h.opad_) + o] = h.weight_[o * cin + ci];
+    h.bt32_[o] = h.bias_[o];
+    double w2 = 0;
+    for (std::size_t ci = 0; ci < cin; ++ci) {
+      const float w = h.weight_[o * cin + ci];
+      h.wt_[ci * static_cast<std::size_t>(h.opad_) + o] = w;
+      h.wt32_[ci * static_cast<std::size_t>(h.opad_) + o] = w;
+      w2 += static_cast<double>(w) * w;
+    }
+    wmax = std::max(wmax, std::sqrt(w2));
+    bmax = std::max(bmax, std::fabs(static_cast<double>(h.bias_[o])));
   }
+  // Float accumulation of bias + C products with one rounding per FMA: |error| <= gamma_C *
+  // (|b| + sum |w x|) <= gamma_C * (max |b| + max ||w_o|| * ||x||) (Cauchy-Schwarz), with
+  // gamma_C = C u / (1 - C u), u = 2^-24; inflated a little for the double reference's own
+  // rounding and for computing ||x|| in floating point.
+  const double cu = static_cast<double>(cin + 1) * 0x1p-24;
+  h.err_gamma_ = 1.01 * cu / (1.0 - cu) + 1e-12;
+  h.err_wmax_ = wmax * (1.0 + 1e-6);
+  h.err_bmax_ = bmax;
   return h;
 }
 
@@ -115,11 +167,15 @@ void HeadArgmax::prepare(const Context& ctx, const TensorView& x, std::uint8_t* 
 #if defined(HENAV_SSC_X86_KERNELS)
   avx512_ = ctx.isa() == Isa::Avx512;
 #endif
-  variant_ = avx512_ ? "head_argmax_f64_avx512" : "head_argmax_f64_portable";
+  // Labels only: float logits, exact (double) recomputation only for cells with a near tie.
+  checked_ = avx512_ && occupancy == nullptr && !ctx.force_reference;
+  variant_ = checked_ ? "head_argmax_f32_avx512_checked" : avx512_ ? "head_argmax_f64_avx512" : "head_argmax_f64_portable";
   // Per thread: gathered inputs [kTile][cin] + logits [kTile][opad] (floats, in doubles'
-  // room) + one accumulator row for the portable kernel.
+  // room) + one accumulator row for the portable kernel; the checked path also keeps the
+  // inputs as floats [kTile][cin].
   tile_doubles_ = static_cast<std::size_t>(kTile) * params_.in_channels +
-                  (static_cast<std::size_t>(kTile) * opad_ + 1) / 2 + static_cast<std::size_t>(opad_);
+                  (static_cast<std::size_t>(kTile) * opad_ + 1) / 2 + static_cast<std::size_t>(opad_) +
+                  (static_cast<std::size_t>(kTile) * params_.in_channels + 1) / 2;
   tile_doubles_ = (tile_doubles_ + 7) / 8 * 8;
   tiles_.assign(tile_doubles_ * static_cast<std::size_t>(threads_), 0.0);
   tile_ptr_ = tiles_.data();
@@ -138,10 +194,54 @@ void HeadArgmax::run() const noexcept {
     double* xg = tile_ptr_ + static_cast<std::size_t>(t) * tile_doubles_;
     float* logits = reinterpret_cast<float*>(xg + static_cast<std::size_t>(kTile) * cin);
     double* acc = xg + static_cast<std::size_t>(kTile) * cin + (static_cast<std::size_t>(kTile) * opad_ + 1) / 2;
+    float* xf = reinterpret_cast<float*>(acc + opad_);
     for (int r = t; r < rows; r += threads) {
       const int n = r / H, y = r % H;
       for (int x0 = 0; x0 < W; x0 += kTile) {
         const int np = std::min(kTile, W - x0);
+#if defined(HENAV_SSC_X86_KERNELS)
+        if (checked_) {
+          // gather as floats [cell][channel]
+          if (blocked) {
+            for (int cb = 0; cb < x_.channel_blocks(); ++cb) {
+              const float* src = x_.data() + x_.offset(n, cb * kChannelBlock, 0, y, x0);
+              const int lanes = std::min(kChannelBlock, cin - cb * kChannelBlock);
+              for (int p = 0; p < np; ++p)
+                for (int l = 0; l < lanes; ++l)
+                  xf[static_cast<std::size_t>(p) * cin + cb * kChannelBlock + l] = src[p * kChannelBlock + l];
+            }
+          } else {
+            for (int c = 0; c < cin; ++c) {
+              const float* src = x_.data() + x_.offset(n, c, 0, y, x0);
+              for (int p = 0; p < np; ++p) xf[static_cast<std::size_t>(p) * cin + c] = src[p];
+            }
+          }
+          detail::head_logits_f32_avx512(wt32_.data(), bt32_.data(), cin, opad_, xf, np, logits);
+          for (int p = 0; p < np; ++p) {
+            const float* xp = xf + static_cast<std::size_t>(p) * cin;
+            double part[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // 8 chains: no long FMA dependency
+            int c = 0;
+            for (; c + 8 <= cin; c += 8)
+              for (int j = 0; j < 8; ++j) part[j] += static_cast<double>(xp[c + j]) * xp[c + j];
+            for (; c < cin; ++c) part[0] += static_cast<double>(xp[c]) * xp[c];
+            const double x2 = ((part[0] + part[1]) + (part[2] + part[3])) + ((part[4] + part[5]) + (part[6] + part[7]));
+            const double err = err_gamma_ * (err_bmax_ + err_wmax_ * std::sqrt(x2) * (1.0 + 1e-9));
+            const std::size_t cell = (static_cast<std::size_t>(n) * W + (x0 + p)) * H + y;
+            const float* lp = logits + static_cast<std::size_t>(p) * opad_;
+            const bool sure = D % 16 == 0 ? detail::head_decide_checked_f32_avx512(lp, K, D, static_cast<float>(err),
+                                                                                 labels_ + cell * D)
+                                          : decide_checked(lp, K, D, err, labels_ + cell * D);
+            if (!sure) {
+              // a near tie: this cell's logits exactly, as the f64 path computes them
+              for (int c = 0; c < cin; ++c) xg[c] = xp[c];
+              float* lx = logits + static_cast<std::size_t>(p) * opad_;
+              detail::head_logits_f64_avx512(wt_.data(), bt_.data(), cin, opad_, xg, 1, lx);
+              decide(lx, K, D, labels_ + cell * D, nullptr);
+            }
+          }
+          continue;
+        }
+#endif
         // gather the tile's inputs as [cell][channel] doubles
         if (blocked) {
           for (int cb = 0; cb < x_.channel_blocks(); ++cb) {

@@ -27,12 +27,23 @@ TEST_P(HeadShapes, FusedEqualsReferenceConvPlusArgmax) {
   auto w = henav::ssc::testing::random_vector(out * k.cin, rng, -a, a);
   auto b = henav::ssc::testing::random_vector(out, rng, -0.5f, 0.5f);
   // Exact ties: class 3 (when present) copies class 1's weights and bias, so argmax must pick 1.
+  // Near ties: class 4 (when present) is class 2 with one weight moved by a few ulps, so the
+  // checked float path must fall back to the exact logits for (almost) every cell.
   if (k.classes > 3)
     for (int z = 0; z < k.depth; ++z) {
       const std::size_t src = static_cast<std::size_t>(1 * k.depth + z), dst = static_cast<std::size_t>(3 * k.depth + z);
       std::copy(w.begin() + static_cast<std::ptrdiff_t>(src * k.cin), w.begin() + static_cast<std::ptrdiff_t>((src + 1) * k.cin),
                 w.begin() + static_cast<std::ptrdiff_t>(dst * k.cin));
       b[dst] = b[src];
+    }
+  if (k.classes > 4)
+    for (int z = 0; z < k.depth; ++z) {
+      const std::size_t src = static_cast<std::size_t>(2 * k.depth + z), dst = static_cast<std::size_t>(4 * k.depth + z);
+      std::copy(w.begin() + static_cast<std::ptrdiff_t>(src * k.cin), w.begin() + static_cast<std::ptrdiff_t>((src + 1) * k.cin),
+                w.begin() + static_cast<std::ptrdiff_t>(dst * k.cin));
+      b[dst] = b[src];
+      float& v = w[dst * k.cin + static_cast<std::size_t>(z) % k.cin];
+      v = std::nextafter(std::nextafter(std::nextafter(v, 2.0f), 2.0f), 2.0f);
     }
   HeadArgmax head = HeadArgmax::create({k.cin, k.classes, k.depth}, w, b);
   const Shape s{k.n, k.cin, 1, k.h, k.w};
@@ -58,6 +69,9 @@ TEST_P(HeadShapes, FusedEqualsReferenceConvPlusArgmax) {
         EXPECT_EQ(std::memcmp(labels.data(), ref.data(), cells), 0) << head.variant();
         for (std::size_t i = 0; i < cells; ++i) ASSERT_NEAR(occ[i], ref_occ[i], 1e-6) << i;
         head.prepare(ctx, xin.view, labels.data());  // labels only
+        if (isa == Isa::Avx512 && detect_isa() >= Isa::Avx512) {
+          EXPECT_STREQ(head.variant(), "head_argmax_f32_avx512_checked");
+        }
         std::fill(labels.begin(), labels.end(), 255);
         head.run();
         EXPECT_EQ(std::memcmp(labels.data(), ref.data(), cells), 0) << head.variant();

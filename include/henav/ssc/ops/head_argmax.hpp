@@ -10,7 +10,12 @@
 // input channels 0..C-1; a float x float product is exact in double, so FMA changes nothing)
 // and rounded to float, so the labels equal Conv2d(force_reference) + argmax bit for bit.
 // Variants: head_argmax_f64_avx512 (AVX-512, 8 doubles per vector, 32 outputs x 6 cells in
-// registers) or head_argmax_f64_portable; threads over BEV rows.
+// registers) or head_argmax_f64_portable; threads over BEV rows. Labels only (no occupancy):
+// head_argmax_f32_avx512_checked computes float logits (bias, then channels in order, one FMA
+// each; 16 floats per vector), bounds their error by gamma_C * (max|b| + max||w_o|| * ||x||)
+// and takes the float argmax where the best class beats the runner-up by more than twice
+// that bound (plus the double -> float rounding room); a cell with any closer z is recomputed
+// with the f64 kernel. Labels stay bit-identical to the f64 path.
 //
 // Output order: [n][x][y][z] (the spec's permute to [B, X, Y, Z], SemanticKITTI label order).
 #include <cstddef>
@@ -59,6 +64,9 @@ class HENAV_API HeadArgmax {
   std::vector<double, detail::AlignedAllocator<double>> wt_;  // [in][opad], transposed, zero padded
   std::vector<double, detail::AlignedAllocator<double>> bt_;  // [opad]
   std::vector<double, detail::AlignedAllocator<double>> tiles_;
+  detail::AlignedFloats wt32_, bt32_;  // float copies of wt_ / bt_ for the checked path
+  double err_gamma_ = 0, err_wmax_ = 0, err_bmax_ = 0;  // float-logit error bound (create)
+  bool checked_ = false;
   int opad_ = 0;
   TensorView x_{};
   std::uint8_t* labels_ = nullptr;
