@@ -8,6 +8,7 @@
 #include "henav/core/error.hpp"
 #include "henav/ssc/detail/sparse_kernels.hpp"
 #include "henav/ssc/ops/bev_projection.hpp"
+#include "thread_id.hpp"
 
 namespace henav::ssc {
 
@@ -49,7 +50,8 @@ void BevProjection::prepare(const Context& ctx, const std::shared_ptr<const Coor
   cell_begin_.push_back(static_cast<std::int32_t>(n));
   order_.resize(n);
   for (std::size_t r = 0; r < n; ++r) order_[static_cast<std::size_t>(count[static_cast<std::size_t>(cell_[r])]++)] = static_cast<std::int32_t>(r);
-  column_.assign(static_cast<std::size_t>(params_.channels), 0.0f);
+  threads_ = std::max(1, ctx.threads);
+  column_.assign(static_cast<std::size_t>(params_.channels) * static_cast<std::size_t>(threads_), 0.0f);
 }
 
 void BevProjection::bind(const float* features, float* output) noexcept {
@@ -66,21 +68,39 @@ void BevProjection::run() noexcept {
   }
   const GridExtent& e = coords_->extent();
   const std::size_t hw = static_cast<std::size_t>(e.y) * e.x;
-  std::memset(out_, 0, out_size_ * sizeof(float));
-  float* col = column_.data();
-  for (std::size_t u = 0; u < used_cells_.size(); ++u) {
-    const std::int32_t* rows = order_.data() + cell_begin_[u];
-    const std::int32_t cnt = cell_begin_[u + 1] - cell_begin_[u];
-    std::memcpy(col, in_ + static_cast<std::size_t>(rows[0]) * ch, sizeof(float) * static_cast<std::size_t>(ch));
-    for (std::int32_t j = 1; j < cnt; ++j) {
-      const float* f = in_ + static_cast<std::size_t>(rows[j]) * ch;
-      for (int c = 0; c < ch; ++c) col[c] = std::max(col[c], f[c]);
+  const std::int64_t planes = static_cast<std::int64_t>(e.batch) * ch;
+  const std::int64_t used = static_cast<std::int64_t>(used_cells_.size());
+  const int threads = threads_;
+  // Threads split the zero fill by planes and the used cells into contiguous ranges (each cell
+  // writes only its own outputs, so the result does not depend on the split).
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp parallel num_threads(threads) if (threads > 1)
+#endif
+  {
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp for schedule(static)
+#endif
+    for (std::int64_t pl = 0; pl < planes; ++pl)
+      std::memset(out_ + static_cast<std::size_t>(pl) * hw, 0, hw * sizeof(float));
+    float* col = column_.data() + static_cast<std::size_t>(detail::thread_id()) * static_cast<std::size_t>(ch);
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp for schedule(static)
+#endif
+    for (std::int64_t u = 0; u < used; ++u) {
+      const std::int32_t* rows = order_.data() + cell_begin_[static_cast<std::size_t>(u)];
+      const std::int32_t cnt = cell_begin_[static_cast<std::size_t>(u) + 1] - cell_begin_[static_cast<std::size_t>(u)];
+      std::memcpy(col, in_ + static_cast<std::size_t>(rows[0]) * ch, sizeof(float) * static_cast<std::size_t>(ch));
+      for (std::int32_t j = 1; j < cnt; ++j) {
+        const float* f = in_ + static_cast<std::size_t>(rows[j]) * ch;
+        for (int c = 0; c < ch; ++c) col[c] = std::max(col[c], f[c]);
+      }
+      const std::size_t cell = static_cast<std::size_t>(used_cells_[static_cast<std::size_t>(u)]);
+      const std::size_t b = cell / hw, yx = cell % hw;
+      float* dst = out_ + b * static_cast<std::size_t>(ch) * hw + yx;
+      for (int c = 0; c < ch; ++c) dst[static_cast<std::size_t>(c) * hw] = col[c];
     }
-    const std::size_t cell = static_cast<std::size_t>(used_cells_[u]);
-    const std::size_t b = cell / hw, yx = cell % hw;
-    float* dst = out_ + b * static_cast<std::size_t>(ch) * hw + yx;
-    for (int c = 0; c < ch; ++c) dst[static_cast<std::size_t>(c) * hw] = col[c];
   }
+  (void)threads;
 }
 
 }  // namespace henav::ssc

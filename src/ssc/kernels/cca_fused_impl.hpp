@@ -86,15 +86,15 @@ struct CcaImpl {
       for (int b = 0; b < J; ++b) acc[a][b] = S::zero();
     for (int c = 0; c < C; ++c) {
       const std::size_t off = static_cast<std::size_t>(c) * wp + x0;
-      V qv[R], kv[J];
+      V qv[R];
       HENAV_CCA_UNROLL
       for (int a = 0; a < R; ++a) qv[a] = S::load(q(r0 + a) + off);
       HENAV_CCA_UNROLL
-      for (int b = 0; b < J; ++b) kv[b] = S::load(k(jrow0 + j + b) + off);
-      HENAV_CCA_UNROLL
-      for (int a = 0; a < R; ++a)
+      for (int b = 0; b < J; ++b) {  // one key vector live at a time: R x J accumulators + R
+        const V kv = S::load(k(jrow0 + j + b) + off);
         HENAV_CCA_UNROLL
-        for (int b = 0; b < J; ++b) acc[a][b] = S::fma(qv[a], kv[b], acc[a][b]);
+        for (int a = 0; a < R; ++a) acc[a][b] = S::fma(qv[a], kv, acc[a][b]);
+      }
     }
     HENAV_CCA_UNROLL
     for (int a = 0; a < R; ++a)
@@ -160,16 +160,16 @@ struct CcaImpl {
       HENAV_CCA_UNROLL
       for (int b = 0; b < CB; ++b) acc[a][b] = S::zero();
     for (int j = 0; j < H; ++j) {
-      V pv[R], vv[CB];
+      V pv[R];
       HENAV_CCA_UNROLL
       for (int a = 0; a < R; ++a) pv[a] = S::load(e + a * estride + static_cast<std::size_t>(j) * wp + x0);
       const float* vr = v(jrow0 + j) + static_cast<std::size_t>(c) * wp + x0;
       HENAV_CCA_UNROLL
-      for (int b = 0; b < CB; ++b) vv[b] = S::load(vr + static_cast<std::size_t>(b) * wp);
-      HENAV_CCA_UNROLL
-      for (int a = 0; a < R; ++a)
+      for (int b = 0; b < CB; ++b) {  // one value vector live at a time
+        const V vv = S::load(vr + static_cast<std::size_t>(b) * wp);
         HENAV_CCA_UNROLL
-        for (int b = 0; b < CB; ++b) acc[a][b] = S::fma(pv[a], vv[b], acc[a][b]);
+        for (int a = 0; a < R; ++a) acc[a][b] = S::fma(pv[a], vv, acc[a][b]);
+      }
     }
     HENAV_CCA_UNROLL
     for (int a = 0; a < R; ++a)
@@ -216,8 +216,9 @@ struct CcaImpl {
   void block(int n, int h0, float* tile) const {
     constexpr int RS = R >= 8 ? 8 : R;
     constexpr int SUBS = R / RS;
-    constexpr int J = RS >= 8 ? 2 : 4;
-    constexpr int CB = RS >= 8 ? 2 : 4;
+    // 8 rows x 3 = 24 accumulators + 8 row vectors where 32 registers allow (AVX-512).
+    constexpr int J = RS >= 8 ? (L >= 16 ? 3 : 2) : 4;
+    constexpr int CB = RS >= 8 ? (L >= 16 ? 3 : 2) : 4;
     const int H = p.h, W = p.w, C = p.c, wp = p.wp;
     const std::size_t estride = static_cast<std::size_t>(H + W) * wp;
     float* inv = tile + R * estride;

@@ -16,10 +16,12 @@ unsigned test_seed() {
   return static_cast<unsigned>(henav_test::seed_from_env(20240611u));
 }
 
-std::vector<float> project(const std::shared_ptr<const CoordSet>& cs, const std::vector<float>& f, int ch, bool ref) {
+std::vector<float> project(const std::shared_ptr<const CoordSet>& cs, const std::vector<float>& f, int ch, bool ref,
+                           int threads = 1) {
   BevProjection bev(BevProjectionParams{ch});
   Context ctx;
   ctx.force_reference = ref;
+  ctx.threads = threads;
   bev.prepare(ctx, cs);
   std::vector<float> out(bev.output_size(), 123.0f);
   bev.bind(f.data(), out.data());
@@ -78,6 +80,8 @@ TEST(BevProjection, MatchesNaiveOnRandomSets) {
   const auto a = project(cs, f, ch, true);
   const auto b = project(cs, f, ch, false);
   EXPECT_EQ(a, b);
+  EXPECT_EQ(project(cs, f, ch, false, 2), a);  // threads split cells and planes
+  EXPECT_EQ(project(cs, f, ch, false, 3), a);
   for (int c = 0; c < ch; ++c)
     for (int y = 0; y < e.y; ++y)
       for (int x = 0; x < e.x; ++x) {

@@ -1,6 +1,6 @@
 // AVX-512 row-wise linear layer y = act(x W^T + b) for the sparse ops' small MLPs (SGFE): any
 // width, the last 16-lane block masked. Intrinsics only (this file has AVX-512 flags; no Eigen).
-// Tiles of 4 rows x up to 64 outputs live in 16 zmm accumulators; W is packed [in][out].
+// Tiles of 6 (or 4) rows x up to 64 outputs live in 24 (16) zmm accumulators; W is packed [in][out].
 // GCC 12 flags its own AVX-512 min/max/roundscale/scalef intrinsics (_mm512_undefined_ps inside)
 // as maybe-uninitialized; the warning is about the header, not this code.
 #if defined(__GNUC__) && !defined(__clang__)
@@ -87,6 +87,8 @@ void linear_rows_f32_avx512(const float* x, std::int64_t ldx, int in, const floa
   std::int64_t r = 0;
   if (out <= 16)  // one 16-lane block: 8 rows give 8 independent FMA chains (both ports busy)
     for (; r + 8 <= rows; r += 8) tile<1, 8>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, 0, act);
+  // 6 rows x 64 outputs = 24 accumulators: each weight vector loaded per input serves 6 rows.
+  for (; r + 6 <= rows; r += 6) row_tile<6>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, act);
   for (; r + 4 <= rows; r += 4) row_tile<4>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, act);
   for (; r < rows; ++r) row_tile<1>(x + r * ldx, ldx, in, wt, b, out, y + r * ldy, ldy, act);
 }

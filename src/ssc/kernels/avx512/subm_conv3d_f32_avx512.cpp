@@ -1,9 +1,9 @@
 // AVX-512 submanifold conv for C_out % 16 == 0 (intrinsics only: this file is compiled with
 // AVX-512 flags, so no Eigen here, see docs/ssc/sparse.md). Same schedule as the Eigen kernel
 // (centre over rows, then each offset's pairs split across threads with a barrier between
-// offsets, fixed accumulation order per output), but the gather is implicit: tiles of 4 pairs x
-// up to 64 output channels stay in 16 zmm accumulators, the weight row is loaded once per input
-// channel for the 4 pairs and the output rows are read-modified-written once per tile.
+// offsets, fixed accumulation order per output), but the gather is implicit: tiles of 6 (or 4)
+// pairs x up to 64 output channels stay in 24 (16) zmm accumulators, the weight row is loaded once
+// per input channel for the pairs and the output rows are read-modified-written once per tile.
 #include <immintrin.h>
 
 #include <algorithm>
@@ -56,13 +56,19 @@ void pairs(const SubmConvArgs& a, const float* w, const std::int32_t* ir, const 
            std::int64_t p1, bool accumulate) noexcept {
   const int cin = a.cin, cout = a.cout;
   std::int64_t p = p0;
-  const float* in[4];
-  float* out[4];
+  const float* in[6];
+  float* out[6];
   auto row = [&](std::int64_t q, int j) {
     const std::int64_t i = ir ? ir[q] : q, o = orow ? orow[q] : q;
     in[j] = a.input + i * cin;
     out[j] = a.output + o * cout;
   };
+  // 6 pairs x 64 channels = 24 accumulators (one output row per pair and offset, so the rows
+  // of a tile never alias).
+  for (; p + 6 <= p1; p += 6) {
+    for (int j = 0; j < 6; ++j) row(p + j, j);
+    tile_cols<6>(in, out, w, cin, cout, accumulate);
+  }
   for (; p + 4 <= p1; p += 4) {
     for (int j = 0; j < 4; ++j) row(p + j, j);
     tile_cols<4>(in, out, w, cin, cout, accumulate);
