@@ -3,6 +3,7 @@
 
     /usr/bin/python3 tools/bench_vs_torch.py --bench build-ssc/benchmarks/ssc/henav_lbscnet_bench \
         [--configs robot_local,semantickitti] [--reps 7] [--threads 2] [--points-robot 20000 --points-kitti 60000]
+        [--save-dir DIR]   (keeps DIR/<config>.hnw and DIR/<config>_scene.hnw for henav_lbscnet_bench --profile)
 
 For each configuration: random weights (seeded, BatchNorm statistics and CCA gammas randomised as
 in the parity fixtures) exported to a henav weight file, and a seeded synthetic scene (floor, boxes,
@@ -39,6 +40,9 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--points-robot", type=int, default=20000)
     p.add_argument("--points-kitti", type=int, default=60000)
+    p.add_argument("--save-dir", default="",
+                   help="also keep each configuration's weight and scene files here (<config>.hnw, "
+                        "<config>_scene.hnw), e.g. for henav_lbscnet_bench --profile")
     p.add_argument("--omp-wait-policy", default="PASSIVE",
                    help="OMP_WAIT_POLICY for both sides (PASSIVE: idle OpenMP threads sleep instead of "
                         "spinning, which on a shared, oversubscribed machine is 10-50x faster for both; "
@@ -80,6 +84,11 @@ def main(argv=None):
             export_model(model, wpath, f"bench_vs_torch random init seed {a.seed}")
             henav_weights.write(spath, {"input.points": points.numpy().astype(np.float32),
                                         "input.occupancy": occ[0].to(torch.uint8).numpy()}, {"scene.seed": a.seed})
+            if a.save_dir:
+                import shutil
+                os.makedirs(a.save_dir, exist_ok=True)
+                shutil.copy(wpath, os.path.join(a.save_dir, name + ".hnw"))
+                shutil.copy(spath, os.path.join(a.save_dir, name + "_scene.hnw"))
             env = {k: v for k, v in os.environ.items() if k != "GLIBC_TUNABLES"}  # henav owns its memory
             proc = subprocess.Popen([a.bench, "--serve", wpath, spath, str(a.threads)], stdin=subprocess.PIPE,
                                     stdout=subprocess.PIPE, text=True, env=env)
