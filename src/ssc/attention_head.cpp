@@ -22,6 +22,25 @@ bool head_decide_checked_f32_avx512(const float* l, int classes, int depth, floa
 
 namespace {
 
+// The inputs of cells x0 .. x0 + np - 1 of row (n, y) as [cell][channel] (float or double).
+template <typename T>
+void gather_tile(const TensorView& x, bool blocked, int n, int y, int x0, int np, int cin, T* dst) noexcept {
+  if (blocked) {
+    for (int cb = 0; cb < x.channel_blocks(); ++cb) {
+      const float* src = x.data() + x.offset(n, cb * kChannelBlock, 0, y, x0);
+      const int lanes = std::min(kChannelBlock, cin - cb * kChannelBlock);
+      for (int p = 0; p < np; ++p)
+        for (int l = 0; l < lanes; ++l)
+          dst[static_cast<std::size_t>(p) * cin + cb * kChannelBlock + l] = src[p * kChannelBlock + l];
+    }
+  } else {
+    for (int c = 0; c < cin; ++c) {
+      const float* src = x.data() + x.offset(n, c, 0, y, x0);
+      for (int p = 0; p < np; ++p) dst[static_cast<std::size_t>(p) * cin + c] = src[p];
+    }
+  }
+}
+
 constexpr int kTile = 24;  // BEV cells per tile (gathered inputs + logits stay in L1/L2)
 
 [[noreturn]] void bad(const std::string& msg) {
@@ -201,21 +220,7 @@ void HeadArgmax::run() const noexcept {
         const int np = std::min(kTile, W - x0);
 #if defined(HENAV_SSC_X86_KERNELS)
         if (checked_) {
-          // gather as floats [cell][channel]
-          if (blocked) {
-            for (int cb = 0; cb < x_.channel_blocks(); ++cb) {
-              const float* src = x_.data() + x_.offset(n, cb * kChannelBlock, 0, y, x0);
-              const int lanes = std::min(kChannelBlock, cin - cb * kChannelBlock);
-              for (int p = 0; p < np; ++p)
-                for (int l = 0; l < lanes; ++l)
-                  xf[static_cast<std::size_t>(p) * cin + cb * kChannelBlock + l] = src[p * kChannelBlock + l];
-            }
-          } else {
-            for (int c = 0; c < cin; ++c) {
-              const float* src = x_.data() + x_.offset(n, c, 0, y, x0);
-              for (int p = 0; p < np; ++p) xf[static_cast<std::size_t>(p) * cin + c] = src[p];
-            }
-          }
+          gather_tile(x_, blocked, n, y, x0, np, cin, xf);
           detail::head_logits_f32_avx512(wt32_.data(), bt32_.data(), cin, opad_, xf, np, logits);
           for (int p = 0; p < np; ++p) {
             const float* xp = xf + static_cast<std::size_t>(p) * cin;
@@ -242,21 +247,7 @@ void HeadArgmax::run() const noexcept {
           continue;
         }
 #endif
-        // gather the tile's inputs as [cell][channel] doubles
-        if (blocked) {
-          for (int cb = 0; cb < x_.channel_blocks(); ++cb) {
-            const float* src = x_.data() + x_.offset(n, cb * kChannelBlock, 0, y, x0);
-            const int lanes = std::min(kChannelBlock, cin - cb * kChannelBlock);
-            for (int p = 0; p < np; ++p)
-              for (int l = 0; l < lanes; ++l)
-                xg[static_cast<std::size_t>(p) * cin + cb * kChannelBlock + l] = src[p * kChannelBlock + l];
-          }
-        } else {
-          for (int c = 0; c < cin; ++c) {
-            const float* src = x_.data() + x_.offset(n, c, 0, y, x0);
-            for (int p = 0; p < np; ++p) xg[static_cast<std::size_t>(p) * cin + c] = src[p];
-          }
-        }
+        gather_tile(x_, blocked, n, y, x0, np, cin, xg);
 #if defined(HENAV_SSC_X86_KERNELS)
         if (avx512_)
           detail::head_logits_f64_avx512(wt_.data(), bt_.data(), cin, opad_, xg, np, logits);
