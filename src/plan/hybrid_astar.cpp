@@ -608,9 +608,8 @@ struct HybridAStar::Impl {
       for (int d = 1; d <= nd; ++d) {
         const double tau = tau0 * d / nd;
         axis_accels(ground_accel_set, speed, tau, acc_x);
-        for (double a_lon : acc_x) {
+        for (double a_lon : acc_x) {  // axis_accels keeps the end speed within vmax
           const double s_end = speed + a_lon * tau;
-          if (s_end > vmax * (1.0 + 1e-9)) continue;
           const double s_max = std::max(speed, s_end);
           for (double w : yaw_rate_set) {
             if (std::hypot(a_lon, s_max * w) > amax * (1.0 + 1e-9)) continue;  // |a| within the limit
@@ -635,7 +634,6 @@ struct HybridAStar::Impl {
           for (double a_lon : acc_x) {
             if (a_lon <= 0.0) continue;
             const double s_end = a_lon * tau;
-            if (s_end > vmax * (1.0 + 1e-9)) continue;
             for (double w : yaw_rate_set) {
               if (std::hypot(a_lon, s_end * w) > amax * (1.0 + 1e-9)) continue;
               int c = 0;
@@ -895,8 +893,8 @@ struct HybridAStar::Impl {
     // 7.5 m horizon in a 12.8 m window centred on the robot, the goal beyond it) can only be
     // reached sideways or backwards: the search then explored the whole window (25-30k
     // expansions, 1-2 s) and ended outside the corridor it was in. The horizon therefore ends
-    // where the line to the goal leaves the bounds (less the body's reach and one cell).
-    // At least 1 m, so that a start at the edge still plans a step.
+    // where the line to the goal leaves the bounds (less the body's reach and kHorizonMargin),
+    // and at least 1 m, so that a start at the edge still plans a step.
     horizon = std::min(params.horizon, std::max(1.0, exit_distance(b, st.p, goal)));
     res.stats.horizon = horizon;
     goal_beyond_horizon = (goal - st.p).norm() > horizon;
