@@ -95,16 +95,32 @@ bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi
           if (map_->is_occupied_inflated(q, cfg_.predictions)) return false;
         }
   }
-  if (cfg_.unknown_is_occupied) {
-    // Unknown is not inflated by the map, so every covered cell is asked.
-    for (int z = lo.z(); z <= hi.z(); ++z)
-      for (int y = lo.y(); y <= hi.y(); ++y)
-        for (int x = lo.x(); x <= hi.x(); ++x) {
-          const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
-          if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return false;
-        }
+  // Unknown is not inflated by the map, so every covered cell is asked.
+  if (cfg_.unknown_is_occupied) return !any_unknown(lo, hi, nullptr);
+  if ((cfg_.unknown_box.min.array() <= cfg_.unknown_box.max.array()).all()) {
+    // Only the cells of [lo, hi] whose centres lie in the box.
+    Eigen::Vector3i a2, b2;
+    for (int k = 0; k < 3; ++k) {
+      // Clamped before the cast: a box may be unbounded (infinite max z).
+      const double from = std::ceil(cfg_.unknown_box.min[k] / res_ - 0.5);
+      const double to = std::floor(cfg_.unknown_box.max[k] / res_ - 0.5);
+      a2[k] = static_cast<int>(std::clamp(from, static_cast<double>(lo[k]), static_cast<double>(hi[k]) + 1.0));
+      b2[k] = static_cast<int>(std::clamp(to, static_cast<double>(lo[k]) - 1.0, static_cast<double>(hi[k])));
+    }
+    if ((a2.array() <= b2.array()).all()) return !any_unknown(a2, b2, &cfg_.unknown_exempt);
   }
   return true;
+}
+
+bool BodyClearance::any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi, const Aabb* exempt) const {
+  for (int z = lo.z(); z <= hi.z(); ++z)
+    for (int y = lo.y(); y <= hi.y(); ++y)
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
+        if (exempt && exempt->contains(q)) continue;
+        if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return true;
+      }
+  return false;
 }
 
 bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {

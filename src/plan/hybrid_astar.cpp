@@ -133,6 +133,8 @@ Status HybridAStarParams::validate() const {
   if (!finite_pos(stopped_speed)) return fail("stopped_speed", "must be finite and > 0");
   if (!(std::isfinite(landing_max_height) && landing_max_height >= 0.0))
     return fail("landing_max_height", "must be finite and >= 0");
+  if (!(std::isfinite(unknown_near_radius) && unknown_near_radius >= 0.0))
+    return fail("unknown_near_radius", "must be finite and >= 0");
   if (map_inflation_cells < 0 || map_inflation_cells > 16) return fail("map_inflation_cells", "must be in [0, 16]");
   if (!(std::isfinite(body_margin) && body_margin >= 0.0)) return fail("body_margin", "must be finite and >= 0");
   return Status::ok();
@@ -299,6 +301,7 @@ struct HybridAStar::Impl {
   bool goal_beyond_horizon = false;
   double horizon = 7.5;  // params.horizon, or less where the map ends first (see search())
   double tau_scale = 1.0;  // primitive durations x this (0.5 in the boxed-in retry)
+  bool unknown_near = false;  // Unknown near the start blocks the body (unknown_near_radius)
   double rho_h = 10.0;
   double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
@@ -338,6 +341,15 @@ struct HybridAStar::Impl {
   }
 
   bool point_free(const Eigen::Vector3d& p) { return clearance.free(p); }
+
+  // Drops the unknown_near_radius rule for the rest of this search.
+  void unknown_is_free() {
+    detail::BodyClearanceConfig cc = clearance.config();
+    cc.unknown_box = cc.unknown_exempt = detail::BodyClearanceConfig{}.unknown_box;
+    clearance.reset(*map, cc);
+    unknown_near = false;
+    stats->unknown_near_fallback = true;
+  }
 
   // The accelerations a primitive of duration tau tries on one axis from speed v0: each sample of
   // `unit_set` * amax, except that one ending above vmax is replaced by the one ending at exactly
@@ -849,7 +861,19 @@ struct HybridAStar::Impl {
       cc.unknown_is_occupied = params.unknown_is_occupied;
       cc.outside_is_blocked = true;
       cc.predictions = params.predictions;
+      if (params.unknown_near_radius > 0.0 && !params.unknown_is_occupied) {
+        const Eigen::Vector3d r(params.unknown_near_radius, params.unknown_near_radius, 0.0);
+        cc.unknown_box.min = pb.start.p - r;
+        cc.unknown_box.max = pb.start.p + r;
+        // Above every cell a driving body meets.
+        cc.unknown_box.min.z() = (std::floor((ground_z + body_reach.z()) / map_res + 1e-9) + 1.0) * map_res;
+        cc.unknown_box.max.z() = std::numeric_limits<double>::infinity();
+        const Eigen::Vector3d half_cell = Eigen::Vector3d::Constant(0.5 * map_res);
+        cc.unknown_exempt.min = pb.start.p - body_reach - half_cell;
+        cc.unknown_exempt.max = pb.start.p + body_reach + half_cell;
+      }
       clearance.reset(*map, cc);
+      unknown_near = (cc.unknown_box.min.array() <= cc.unknown_box.max.array()).all();
     }
 
     // Start.
@@ -901,8 +925,11 @@ struct HybridAStar::Impl {
 
     if (!point_free(st.p))
       return done(PlanStatus::StartInCollision, "the robot body at the start overlaps the inflated map");
-    if (b.contains(goal) && !point_free(goal))
-      return done(PlanStatus::GoalInCollision, "the robot body at the goal overlaps the inflated map");
+    if (b.contains(goal) && !point_free(goal)) {
+      if (unknown_near) unknown_is_free();  // a goal in unseen space near the start
+      if (!point_free(goal))
+        return done(PlanStatus::GoalInCollision, "the robot body at the goal overlaps the inflated map");
+    }
 
     // Root. A fresh search (pool, table and open set emptied) at the current weight.
     int root = -1;
@@ -933,6 +960,7 @@ struct HybridAStar::Impl {
       return true;
     };
     if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
+    std::size_t phase_expansions = 0;  // expansions before this retry (boxed in / unknown free)
     std::size_t next_escalation = params.escalation_expansions;
 
     while (true) {
@@ -945,9 +973,18 @@ struct HybridAStar::Impl {
         // Boxed in: obstacles closer than the lattice's smallest step (0.27 m from rest with
         // 0.6 s primitives), e.g. after an emergency stop in a pocket. Once more with primitives
         // of half the duration (a quarter of the step), before giving up.
-        if (tau_scale == 1.0 && stats->expansions < params.boxed_in_expansions) {
+        if (tau_scale == 1.0 && stats->expansions - phase_expansions < params.boxed_in_expansions) {
           tau_scale = 0.5;
           stats->boxed_in_retry = true;
+          phase_expansions = stats->expansions;
+          if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
+          continue;
+        }
+        // No path through seen space near the start: search again with unknown free (EGO).
+        if (unknown_near) {
+          unknown_is_free();
+          tau_scale = 1.0;
+          phase_expansions = stats->expansions;
           if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
           continue;
         }

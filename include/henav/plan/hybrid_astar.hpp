@@ -119,6 +119,11 @@ struct HybridAStarParams {
 
   // --- Map ---
   bool unknown_is_occupied = false;  // false: unknown is free for search (EGO behaviour)
+  // Within this horizontal distance (Chebyshev) of the start and above the driving body's top,
+  // Unknown cells block the body (the start's own cells excepted): a forward camera never sees
+  // what lies above or beside the robot, and climbs into that space hit rings it never saw.
+  // When no path exists so, the search runs once more with unknown free (EGO). 0 = off. (ours)
+  double unknown_near_radius = 1.5;  // m
   map::Predictions predictions = map::Predictions::Include;
   // Inflation of the map in whole cells (HE: 0.08 m -> 1 cell = 0.1 m). Must not exceed the map's
   // real inflation; the body check uses it to space its queries (0 = query every cell, slowest).
@@ -167,6 +172,7 @@ struct SearchStats {
   int escalations = 0;              // weight escalations (HybridAStarParams::escalation_expansions)
   bool shot = false;                // the path ends with the analytic one-shot
   bool reached_horizon = false;     // stopped at the horizon (ApproximateSuccess)
+  bool unknown_near_fallback = false;  // no path kept out of unknown near the start: searched with unknown free
   bool boxed_in_retry = false;      // searched again with half-duration primitives (boxed_in_expansions)
   double horizon = 0.0;             // m, the horizon used: params.horizon, or less where the line
                                     // to the goal leaves the map's bounds first

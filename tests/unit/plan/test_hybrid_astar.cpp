@@ -568,6 +568,53 @@ TEST(HybridAStar, UnknownCellsBlockOnlyWhenAskedTo) {
   EXPECT_NE(cautious.search(p).status, PlanStatus::Success);
 }
 
+// A full-width barrier 1.3 m ahead, so the robot must take off near the start, with the space
+// above the floor on the right half before it unseen (a forward camera's blind side). The goal
+// lies to the right: the optimistic search climbs straight through the unseen half, the default
+// one through the seen half. Between side walls with the whole approach unseen no path stays in
+// seen space, and the search falls back to treating unknown as free rather than failing.
+TEST(HybridAStar, TakeOffsClimbThroughSeenSpaceNearTheStart) {
+  const Scene sc = make_scene({{V3(1.3, -3.0, 0.0), V3(1.5, 3.0, 1.0)}}, kRegion);
+  sc.grid->fill_box(V3(0.4, -3.0, 0.35), V3(1.3, 0.0, 2.6), map::CellState::Unknown);
+  sc.grid->finalize();
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(5, -2, kGround));
+  const double near = HybridAStarParams{}.unknown_near_radius;
+  ASSERT_GT(near, 1.3);
+  // Path samples within the near field whose centre cell is unseen.
+  auto unseen_samples = [&](const SearchResult& r) {
+    int n = 0;
+    for (const PathSample& s : r.sample(0.02))
+      if ((s.p - p.start.p).head<2>().lpNorm<Eigen::Infinity>() < near &&
+          sc.grid->state(s.p) == map::CellState::Unknown)
+        ++n;
+    return n;
+  };
+  HybridAStarParams optimistic_params;
+  optimistic_params.unknown_near_radius = 0.0;
+  HybridAStar optimistic(optimistic_params);
+  const SearchResult ro = optimistic.search(p);
+  ASSERT_EQ(ro.status, PlanStatus::Success) << ro.message;
+  EXPECT_GT(unseen_samples(ro), 0);
+
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  EXPECT_FALSE(r.stats.unknown_near_fallback);
+  EXPECT_EQ(unseen_samples(r), 0);
+  expect_valid_path(r, sc.world, p, planner.params());
+
+  // Between side walls (no leaving the near field sideways) with the whole approach unseen.
+  const Scene blind = make_scene({{V3(1.3, -3.0, 0.0), V3(1.5, 3.0, 1.0)},
+                                  {V3(-1.0, 1.0, 0.0), V3(8.0, 1.2, 2.6)},
+                                  {V3(-1.0, -1.2, 0.0), V3(8.0, -1.0, 2.6)}},
+                                 kRegion);
+  blind.grid->fill_box(V3(0.4, -1.0, 0.35), V3(1.3, 1.0, 2.6), map::CellState::Unknown);
+  blind.grid->finalize();
+  const SearchResult rb = planner.search(ground_problem(*blind.grid, V3(0, 0, kGround), V3(5, 0, kGround)));
+  ASSERT_EQ(rb.status, PlanStatus::Success) << rb.message;
+  EXPECT_TRUE(rb.stats.unknown_near_fallback);
+}
+
 TEST(HybridAStar, TabvCompatStillFindsAPath) {
   const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
   const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));

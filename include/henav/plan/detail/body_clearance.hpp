@@ -4,7 +4,7 @@
 // the same configuration space.
 //
 // The body fits at p when every map cell meeting the axis-aligned box p +- reach is free
-// (is_occupied_inflated false; and, when unknown_is_occupied, not Unknown). With `reach` the
+// (is_occupied_inflated false; and not Unknown where the config says unknown is blocked). With `reach` the
 // largest horizontal half-extent of the body over all yaws (its footprint radius) plus a margin,
 // the answer holds for every heading. The cell range [lo, hi] of p is exact; ranges are covered
 // by inflated queries 2 * inflation_cells + 1 cells apart (the map's inflation fills the gaps).
@@ -23,6 +23,7 @@
 #include <Eigen/Core>
 
 #include "henav/core/robot_body.hpp"
+#include "henav/core/types.hpp"
 #include "henav/export.hpp"
 #include "henav/map/occupancy_query.hpp"
 
@@ -34,6 +35,10 @@ struct BodyClearanceConfig {
   double floor_height = 0.0;      // m, the floor (cells below it are not asked)
   int inflation_cells = 1;        // the map's inflation in whole cells (0 = ask every cell)
   bool unknown_is_occupied = false;
+  // Unknown cells whose centres lie in unknown_box count as blocked, except those in
+  // unknown_exempt (unknown_is_occupied: everywhere). Empty boxes (min > max): none.
+  Aabb unknown_box{Eigen::Vector3d::Ones(), Eigen::Vector3d::Zero()};
+  Aabb unknown_exempt{Eigen::Vector3d::Ones(), Eigen::Vector3d::Zero()};
   bool outside_is_blocked = true; // a centre outside the map's bounds does not fit
   map::Predictions predictions = map::Predictions::Include;
 };
@@ -69,6 +74,7 @@ class HENAV_API BodyClearance {
  private:
   bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
   bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
+  bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi, const Aabb* exempt) const;
 
   const map::OccupancyQuery* map_ = nullptr;
   BodyClearanceConfig cfg_{};
