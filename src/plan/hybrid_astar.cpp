@@ -23,6 +23,10 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kHorizonMargin = 0.5;  // m, see exit_distance
+// A node on the horizon ends the search only when it is this fraction of the horizon closer to
+// the goal than the start (about 60 degrees either side of the goal direction). Any node on the
+// ring (FP) let a search blocked ahead end behind the robot, and the robot flew back and forth.
+constexpr double kHorizonProgress = 0.5;
 constexpr double kCellBias = 1e-6;     // keeps exact cell boundaries (z = ground height) stable
 constexpr double kHeadingSlack = 0.05; // rad, numerical slack of the ground heading check
 
@@ -299,6 +303,7 @@ struct HybridAStar::Impl {
   double goal_tol = 0.3;
   Eigen::Vector3d start_p = Eigen::Vector3d::Zero();
   bool goal_beyond_horizon = false;
+  double start_goal_distance = 0.0;
   double horizon = 7.5;  // params.horizon, or less where the map ends first (see search())
   double tau_scale = 1.0;  // primitive durations x this (0.5 in the boxed-in retry)
   bool unknown_near = false;  // Unknown near the start blocks the body (unknown_near_radius)
@@ -922,6 +927,7 @@ struct HybridAStar::Impl {
     horizon = std::min(params.horizon, std::max(1.0, exit_distance(b, st.p, goal)));
     res.stats.horizon = horizon;
     goal_beyond_horizon = (goal - st.p).norm() > horizon;
+    start_goal_distance = (goal - st.p).norm();
 
     if (!point_free(st.p))
       return done(PlanStatus::StartInCollision, "the robot body at the start overlaps the inflated map");
@@ -1029,7 +1035,8 @@ struct HybridAStar::Impl {
           }
         }
       }
-      if (goal_beyond_horizon && (cur.p - start_p).norm() >= horizon) {
+      if (goal_beyond_horizon && (cur.p - start_p).norm() >= horizon &&
+          (goal - cur.p).norm() <= start_goal_distance - kHorizonProgress * horizon) {
         res.status = PlanStatus::ApproximateSuccess;
         res.message = "reached the planning horizon";
         res.stats.reached_horizon = true;

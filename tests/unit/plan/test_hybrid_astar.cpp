@@ -396,6 +396,26 @@ TEST(HybridAStar, HorizonEndsWhereTheMapEndsTowardsTheGoal) {
   EXPECT_DOUBLE_EQ(near.stats.horizon, planner.params().horizon);
 }
 
+// Blocked ahead (a full-height wall across the corridor), open behind: the horizon ring is
+// reachable only away from the goal. Ending there would send the robot back the way it came, so
+// the search must not report it as reaching the horizon.
+TEST(HybridAStar, TheHorizonIsNeverReachedAwayFromTheGoal) {
+  const Aabb region{V3(-4.0, -1.0, 0.0), V3(2.0, 1.0, 2.6)};
+  const Scene sc = make_scene({{V3(0.3, -1.0, 0.0), V3(0.5, 1.0, 2.6)}}, region);
+  HybridAStarParams params;
+  params.horizon = 2.0;
+  HybridAStar planner(params);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(-0.5, 0, kGround), V3(1.8, 0, kGround));
+  const SearchResult r = planner.search(p);
+  EXPECT_EQ(r.status, PlanStatus::GoalUnreachable) << r.message;
+  EXPECT_FALSE(r.stats.reached_horizon);
+  // Without the wall the same search ends towards the goal.
+  const Scene open = make_scene({}, region);
+  const SearchResult ro = planner.search(ground_problem(*open.grid, V3(-0.5, 0, kGround), V3(1.8, 0, kGround)));
+  ASSERT_TRUE(has_path(ro.status)) << ro.message;
+  EXPECT_GT(ro.path.back().p.x(), 0.4);
+}
+
 // A hovering start boxed in 0.2 m from every wall: no 0.6 s primitive from rest (0.27 m or more)
 // fits, so the open set empties at once; the search then tries half-duration primitives before
 // it gives up. (The closed loop's case, a pocket after an emergency stop, has an exit; this box
