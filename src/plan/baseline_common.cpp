@@ -57,6 +57,9 @@ EsdfPlannerParams::EsdfPlannerParams() {
   front_end.tabv_compat = true;
   front_end.lambda_heu = 3.0;  // TABV
   front_end.horizon = 5.0;     // TABV
+  // TABV's search (Fast-Planner's): unknown is free everywhere, any node on the horizon ring ends it.
+  front_end.unknown_near_radius = 0.0;
+  front_end.horizon_towards_goal = false;
 }
 
 Status EsdfPlannerParams::validate() const {

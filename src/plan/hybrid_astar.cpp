@@ -23,9 +23,10 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kHorizonMargin = 0.5;  // m, see exit_distance
-// A node on the horizon ends the search only when it is this fraction of the horizon closer to
-// the goal than the start (about 60 degrees either side of the goal direction). Any node on the
-// ring (FP) let a search blocked ahead end behind the robot, and the robot flew back and forth.
+// With horizon_towards_goal a node on the horizon ends the search only when it is this fraction
+// of the horizon closer to the goal than the start (about 60 degrees either side of the goal
+// direction). Any node on the ring (FP) let a search blocked ahead end behind the robot, and the
+// robot flew back and forth.
 constexpr double kHorizonProgress = 0.5;
 constexpr double kCellBias = 1e-6;     // keeps exact cell boundaries (z = ground height) stable
 constexpr double kHeadingSlack = 0.05; // rad, numerical slack of the ground heading check
@@ -1036,7 +1037,7 @@ struct HybridAStar::Impl {
         }
       }
       if (goal_beyond_horizon && (cur.p - start_p).norm() >= horizon &&
-          (goal - cur.p).norm() <= start_goal_distance - kHorizonProgress * horizon) {
+          (!params.horizon_towards_goal || (goal - cur.p).norm() <= start_goal_distance - kHorizonProgress * horizon)) {
         res.status = PlanStatus::ApproximateSuccess;
         res.message = "reached the planning horizon";
         res.stats.reached_horizon = true;

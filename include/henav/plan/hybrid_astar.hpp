@@ -80,6 +80,9 @@ struct HybridAStarParams {
   double tie_breaker = 1.0001;     // (FP)
   double w_time = 10.0;            // time weight rho (FP)
   double horizon = 7.5;            // m; stop at this distance from the start when the goal is farther (HE)
+  // Only at a horizon node half the horizon closer to the goal than the start (ours; false: any
+  // node on the ring, FP, so a search blocked ahead may end behind the robot).
+  bool horizon_towards_goal = true;
   int check_num = 5;               // minimum collision samples per primitive (FP); more are added so
                                    // consecutive samples are <= resolution / 2 apart
   std::size_t pool_size = 100000;  // nodes (FP allocate_num); running out gives PoolExhausted

@@ -414,6 +414,12 @@ TEST(HybridAStar, TheHorizonIsNeverReachedAwayFromTheGoal) {
   const SearchResult ro = planner.search(ground_problem(*open.grid, V3(-0.5, 0, kGround), V3(1.8, 0, kGround)));
   ASSERT_TRUE(has_path(ro.status)) << ro.message;
   EXPECT_GT(ro.path.back().p.x(), 0.4);
+  // Fast-Planner's rule (any node on the ring) ends somewhere on the ring, no nearer the goal.
+  params.horizon_towards_goal = false;
+  HybridAStar fp(params);
+  const SearchResult rf = fp.search(p);
+  ASSERT_EQ(rf.status, PlanStatus::ApproximateSuccess) << rf.message;
+  EXPECT_GT((p.goal.p - rf.path.back().p).norm(), (p.goal.p - p.start.p).norm() - 0.5 * params.horizon);
 }
 
 // A hovering start boxed in 0.2 m from every wall: no 0.6 s primitive from rest (0.27 m or more)
