@@ -33,6 +33,7 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
   floor_cell_ = cell_floor(cfg_.floor_height, res_);
   evaluations_ = 0;
   lookups_ = 0;
+  unknown_mask_.clear();
   const Aabb b = map.bounds();
   if (!b.min.allFinite() || !b.max.allFinite()) {
     dims_.setZero();
@@ -45,6 +46,7 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
     const double d = 2.0 * cfg_.reach[a] / res_;
     ext0_[a] = std::max(0, static_cast<int>(std::floor(d - 1e-6)));
   }
+  fill_unknown_mask();
   // Lower range corners of centres inside the bounds (and a cell either side).
   const Eigen::Vector3i reach_cells(static_cast<int>(std::ceil(cfg_.reach.x() / res_)) + 2,
                                     static_cast<int>(std::ceil(cfg_.reach.y() / res_)) + 2,
@@ -95,32 +97,58 @@ bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi
           if (map_->is_occupied_inflated(q, cfg_.predictions)) return false;
         }
   }
-  // Unknown is not inflated by the map, so every covered cell is asked.
-  if (cfg_.unknown_is_occupied) return !any_unknown(lo, hi, nullptr);
-  if ((cfg_.unknown_box.min.array() <= cfg_.unknown_box.max.array()).all()) {
-    // Only the cells of [lo, hi] whose centres lie in the box.
-    Eigen::Vector3i a2, b2;
-    for (int k = 0; k < 3; ++k) {
-      // Clamped before the cast: a box may be unbounded (infinite max z).
-      const double from = std::ceil(cfg_.unknown_box.min[k] / res_ - 0.5);
-      const double to = std::floor(cfg_.unknown_box.max[k] / res_ - 0.5);
-      a2[k] = static_cast<int>(std::clamp(from, static_cast<double>(lo[k]), static_cast<double>(hi[k]) + 1.0));
-      b2[k] = static_cast<int>(std::clamp(to, static_cast<double>(lo[k]) - 1.0, static_cast<double>(hi[k])));
-    }
-    if ((a2.array() <= b2.array()).all()) return !any_unknown(a2, b2, &cfg_.unknown_exempt);
+  if (cfg_.unknown_is_occupied) {
+    // Unknown is not inflated by the map, so every covered cell is asked.
+    for (int z = lo.z(); z <= hi.z(); ++z)
+      for (int y = lo.y(); y <= hi.y(); ++y)
+        for (int x = lo.x(); x <= hi.x(); ++x) {
+          const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
+          if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return false;
+        }
+    return true;
   }
-  return true;
+  return unknown_mask_.empty() || !any_unknown(lo, hi);
 }
 
-bool BodyClearance::any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi, const Aabb* exempt) const {
-  for (int z = lo.z(); z <= hi.z(); ++z)
-    for (int y = lo.y(); y <= hi.y(); ++y)
-      for (int x = lo.x(); x <= hi.x(); ++x) {
-        const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
-        if (exempt && exempt->contains(q)) continue;
-        if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return true;
-      }
+// Whether a cell of [lo, hi] is marked in unknown_mask_ (Unknown, centre in unknown_box, not in
+// unknown_exempt).
+bool BodyClearance::any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
+  const Eigen::Vector3i a = (lo - ubox_lo_).cwiseMax(0), b = (hi - ubox_lo_).cwiseMin(ubox_n_ - Eigen::Vector3i::Ones());
+  if ((a.array() > b.array()).any()) return false;
+  for (int z = a.z(); z <= b.z(); ++z)
+    for (int y = a.y(); y <= b.y(); ++y) {
+      const std::size_t row = (static_cast<std::size_t>(z) * static_cast<std::size_t>(ubox_n_.y()) +
+                               static_cast<std::size_t>(y)) * static_cast<std::size_t>(ubox_n_.x());
+      for (int x = a.x(); x <= b.x(); ++x)
+        if (unknown_mask_[row + static_cast<std::size_t>(x)]) return true;
+    }
   return false;
+}
+
+void BodyClearance::fill_unknown_mask() {
+  unknown_mask_.clear();
+  const Aabb& box = cfg_.unknown_box;
+  if (cfg_.unknown_is_occupied || !(box.min.array() <= box.max.array()).all()) return;
+  // Cells whose centres lie in the box, clipped to the map (cells outside it are never Unknown
+  // to the checks above; clamped before the cast: max z may be infinite).
+  for (int k = 0; k < 3; ++k) {
+    const double from = std::max(std::ceil(box.min[k] / res_ - 0.5), static_cast<double>(cell_lo_[k]));
+    const double to = std::min(std::floor(box.max[k] / res_ - 0.5), static_cast<double>(cell_last_[k]));
+    ubox_lo_[k] = static_cast<int>(from);
+    ubox_n_[k] = std::max(0, static_cast<int>(to) - ubox_lo_[k] + 1);
+  }
+  if ((ubox_n_.array() == 0).any()) return;
+  unknown_mask_.assign(static_cast<std::size_t>(ubox_n_.x()) * static_cast<std::size_t>(ubox_n_.y()) *
+                           static_cast<std::size_t>(ubox_n_.z()),
+                       0);
+  std::size_t i = 0;
+  for (int z = 0; z < ubox_n_.z(); ++z)
+    for (int y = 0; y < ubox_n_.y(); ++y)
+      for (int x = 0; x < ubox_n_.x(); ++x, ++i) {
+        const Eigen::Vector3d q((ubox_lo_.x() + x + 0.5) * res_, (ubox_lo_.y() + y + 0.5) * res_,
+                                (ubox_lo_.z() + z + 0.5) * res_);
+        unknown_mask_[i] = !cfg_.unknown_exempt.contains(q) && map_->state(q, cfg_.predictions) == map::CellState::Unknown;
+      }
 }
 
 bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {

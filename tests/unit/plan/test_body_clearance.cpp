@@ -2,6 +2,7 @@
 // a brute-force reference on seeded worlds, BodySpaceMap, and the lazy collision checking of the
 // hybrid A* against the eager one.
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -73,6 +74,56 @@ TEST(BodyClearance, MatchesBruteForceOnSeededWorlds) {
     EXPECT_GT(blocked, 200);
     EXPECT_LT(bc.evaluations(), bc.lookups());  // the cache answered some
   }
+}
+
+// Unknown blobs; Unknown blocks only for cells whose centres lie in unknown_box and outside
+// unknown_exempt (the hybrid A*'s rule for unseen space near the start).
+TEST(BodyClearance, UnknownBlocksOnlyInsideTheBoxAndOutsideTheExemption) {
+  const std::uint64_t seed = test::test_seed();
+  SCOPED_TRACE("HENAV_TEST_SEED=" + std::to_string(seed));
+  const sim::World w = sim::generate_world(sim::WorldKind::Room, seed);
+  const Aabb region{V3(-6.0, -4.0, 0.0), V3(6.0, 4.0, 2.6)};
+  const auto grid = test::grid_from_world(w, region);
+  std::mt19937 rng(static_cast<std::uint32_t>(seed));
+  std::uniform_real_distribution<double> bx(-6.0, 5.0), by(-4.0, 3.0), bz(0.0, 2.0), bs(0.2, 1.0);
+  for (int i = 0; i < 25; ++i) {
+    const V3 lo(bx(rng), by(rng), bz(rng));
+    grid->fill_box(lo, lo + V3(bs(rng), bs(rng), bs(rng)), map::CellState::Unknown);
+  }
+  grid->finalize();  // the inflation of what is left occupied
+  detail::BodyClearanceConfig c;
+  c.reach = detail::body_reach(RobotBody{}, 0.02);
+  c.ground_z = 0.1;
+  c.unknown_box = {V3(-2.0, -1.5, 0.3), V3(2.0, 1.5, std::numeric_limits<double>::infinity())};
+  c.unknown_exempt = {V3(-0.4, -0.4, 0.0), V3(0.4, 0.4, 1.0)};
+  detail::BodyClearance bc;
+  bc.reset(*grid, c);
+  const double res = grid->resolution();
+  auto reference = [&](const V3& p) {
+    if (!reference_free(*grid, c, p)) return false;
+    for (int z = static_cast<int>(std::floor((p.z() - c.reach.z()) / res - 1e-9));
+         z <= static_cast<int>(std::floor((p.z() + c.reach.z()) / res + 1e-9)); ++z)
+      for (int y = static_cast<int>(std::floor((p.y() - c.reach.y()) / res - 1e-9));
+           y <= static_cast<int>(std::floor((p.y() + c.reach.y()) / res + 1e-9)); ++y)
+        for (int x = static_cast<int>(std::floor((p.x() - c.reach.x()) / res - 1e-9));
+             x <= static_cast<int>(std::floor((p.x() + c.reach.x()) / res + 1e-9)); ++x) {
+          const V3 q((x + 0.5) * res, (y + 0.5) * res, (z + 0.5) * res);
+          if (z >= 0 && grid->bounds().contains(q) && c.unknown_box.contains(q) && !c.unknown_exempt.contains(q) &&
+              grid->state(q) == map::CellState::Unknown)
+            return false;
+        }
+    return true;
+  };
+  std::uniform_real_distribution<double> ux(-3.0, 3.0), uy(-2.5, 2.5), uz(0.1, 2.2);
+  int unknown_blocked = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const V3 p(ux(rng), uy(rng), uz(rng));
+    const bool ref = reference(p);
+    ASSERT_EQ(bc.free(p), ref) << "p = " << p.transpose();
+    ASSERT_EQ(bc.free_uncached(p), ref) << "uncached, p = " << p.transpose();
+    unknown_blocked += reference_free(*grid, c, p) && !ref;
+  }
+  EXPECT_GT(unknown_blocked, 50);
 }
 
 TEST(BodyClearance, ReachCoversTheGrownBodyAtEveryYaw) {

@@ -74,7 +74,8 @@ class HENAV_API BodyClearance {
  private:
   bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
   bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
-  bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi, const Aabb* exempt) const;
+  bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
+  void fill_unknown_mask();
 
   const map::OccupancyQuery* map_ = nullptr;
   BodyClearanceConfig cfg_{};
@@ -84,6 +85,10 @@ class HENAV_API BodyClearance {
   Eigen::Vector3i cell_last_ = Eigen::Vector3i::Zero();  // last cell inside the bounds
   Eigen::Vector3i base_ = Eigen::Vector3i::Zero(), dims_ = Eigen::Vector3i::Zero();
   Eigen::Vector3i ext0_ = Eigen::Vector3i::Zero();  // smallest ext per axis; ext0 and ext0 + 1 are cached
+  // Unknown-and-blocked per cell of unknown_box (clipped to the map), filled by reset(): one
+  // state() call per cell once, instead of one per cell of every range computed there.
+  Eigen::Vector3i ubox_lo_ = Eigen::Vector3i::Zero(), ubox_n_ = Eigen::Vector3i::Zero();
+  std::vector<std::uint8_t> unknown_mask_;
   std::vector<std::uint32_t> cache_;  // (generation << 16) | 8 x 2 bits
   std::uint32_t gen_ = 0;
   mutable std::size_t evaluations_ = 0;
