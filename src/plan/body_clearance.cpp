@@ -34,6 +34,7 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
   evaluations_ = 0;
   lookups_ = 0;
   unknown_mask_.clear();
+  box_has_unknown_ = false;
   const Aabb b = map.bounds();
   if (!b.min.allFinite() || !b.max.allFinite()) {
     dims_.setZero();
@@ -127,6 +128,7 @@ bool BodyClearance::any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i
 
 void BodyClearance::fill_unknown_mask() {
   unknown_mask_.clear();
+  box_has_unknown_ = false;
   const Aabb& box = cfg_.unknown_box;
   if (cfg_.unknown_is_occupied || !(box.min.array() <= box.max.array()).all()) return;
   // Cells whose centres lie in the box, clipped to the map (cells outside it are never Unknown
@@ -148,7 +150,9 @@ void BodyClearance::fill_unknown_mask() {
         const Eigen::Vector3d q((ubox_lo_.x() + x + 0.5) * res_, (ubox_lo_.y() + y + 0.5) * res_,
                                 (ubox_lo_.z() + z + 0.5) * res_);
         unknown_mask_[i] = !cfg_.unknown_exempt.contains(q) && map_->state(q, cfg_.predictions) == map::CellState::Unknown;
+        box_has_unknown_ = box_has_unknown_ || unknown_mask_[i];
       }
+  if (!box_has_unknown_) unknown_mask_.clear();  // nothing can block: compute() skips the box
 }
 
 bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {

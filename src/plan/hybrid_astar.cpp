@@ -308,6 +308,7 @@ struct HybridAStar::Impl {
   double horizon = 7.5;  // params.horizon, or less where the map ends first (see search())
   double tau_scale = 1.0;  // primitive durations x this (0.5 in the boxed-in retry)
   bool unknown_near = false;  // Unknown near the start blocks the body (unknown_near_radius)
+  std::size_t body_checks_before = 0;  // clearance evaluations before the unknown-free reset
   double rho_h = 10.0;
   double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
@@ -352,6 +353,7 @@ struct HybridAStar::Impl {
   void unknown_is_free() {
     detail::BodyClearanceConfig cc = clearance.config();
     cc.unknown_box = cc.unknown_exempt = detail::BodyClearanceConfig{}.unknown_box;
+    body_checks_before += clearance.evaluations();  // reset() restarts the count
     clearance.reset(*map, cc);
     unknown_near = false;
     stats->unknown_near_fallback = true;
@@ -818,7 +820,7 @@ struct HybridAStar::Impl {
 
   SearchResult finish(SearchResult r, std::chrono::steady_clock::time_point t0) {
     r.stats.nodes_allocated = used;
-    r.stats.body_checks = clearance.evaluations();
+    r.stats.body_checks = body_checks_before + clearance.evaluations();
     r.stats.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return r;
   }
@@ -879,7 +881,9 @@ struct HybridAStar::Impl {
         cc.unknown_exempt.max = pb.start.p + body_reach + half_cell;
       }
       clearance.reset(*map, cc);
-      unknown_near = (cc.unknown_box.min.array() <= cc.unknown_box.max.array()).all();
+      // Without an unseen cell in the box the rule cannot block: no fallback search either.
+      unknown_near = clearance.box_has_unknown();
+      body_checks_before = 0;
     }
 
     // Start.
@@ -927,8 +931,8 @@ struct HybridAStar::Impl {
     // and at least 1 m, so that a start at the edge still plans a step.
     horizon = std::min(params.horizon, std::max(1.0, exit_distance(b, st.p, goal)));
     res.stats.horizon = horizon;
-    goal_beyond_horizon = (goal - st.p).norm() > horizon;
     start_goal_distance = (goal - st.p).norm();
+    goal_beyond_horizon = start_goal_distance > horizon;
 
     if (!point_free(st.p))
       return done(PlanStatus::StartInCollision, "the robot body at the start overlaps the inflated map");

@@ -69,6 +69,8 @@ class HENAV_API BodyClearance {
   std::size_t evaluations() const { return evaluations_; }  // ranges computed on the map since reset()
   std::size_t lookups() const { return lookups_; }
   const BodyClearanceConfig& config() const { return cfg_; }
+  // Whether some cell of unknown_box is Unknown (and not exempt), i.e. the box can block.
+  bool box_has_unknown() const { return box_has_unknown_; }
   const map::OccupancyQuery* map() const { return map_; }
 
  private:
@@ -89,6 +91,7 @@ class HENAV_API BodyClearance {
   // state() call per cell once, instead of one per cell of every range computed there.
   Eigen::Vector3i ubox_lo_ = Eigen::Vector3i::Zero(), ubox_n_ = Eigen::Vector3i::Zero();
   std::vector<std::uint8_t> unknown_mask_;
+  bool box_has_unknown_ = false;
   std::vector<std::uint32_t> cache_;  // (generation << 16) | 8 x 2 bits
   std::uint32_t gen_ = 0;
   mutable std::size_t evaluations_ = 0;
