@@ -317,16 +317,20 @@ struct HybridAStar::Impl {
   bool pool_full = false;
 
   // Horizontal distance from p along the line to q until it leaves `b` (in x and y; floor and
-  // ceiling bound z) shrunk by the body's reach and kHorizonMargin; infinite when q is inside `b`
-  // or p is not inside the shrunk box. The margin leaves the search a band to put its nodes in
-  // (with one cell, a walled corridor's band was too thin for the 0.6 s lattice).
+  // ceiling bound z) shrunk by the body's reach and kHorizonMargin; infinite when q is inside `b`.
+  // The margin leaves the search a band to put its nodes in (with one cell, a walled corridor's
+  // band was too thin for the 0.6 s lattice). A p inside that band (a start near the edge, or
+  // anywhere across bounds narrower than two bands: a geofenced corridor) widens the band to
+  // itself on that axis: the line then ends where it leaves past p, not at infinity (an
+  // infinite horizon lay outside the bounds and every search explored all of them).
   double exit_distance(const Aabb& b, const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
-    const Eigen::Vector2d lo = b.min.head<2>() + body_reach.head<2>() + Eigen::Vector2d::Constant(kHorizonMargin);
-    const Eigen::Vector2d hi = b.max.head<2>() - body_reach.head<2>() - Eigen::Vector2d::Constant(kHorizonMargin);
     const Eigen::Vector2d p2 = p.head<2>();
+    const Eigen::Vector2d lo =
+        (b.min.head<2>() + body_reach.head<2>() + Eigen::Vector2d::Constant(kHorizonMargin)).cwiseMin(p2);
+    const Eigen::Vector2d hi =
+        (b.max.head<2>() - body_reach.head<2>() - Eigen::Vector2d::Constant(kHorizonMargin)).cwiseMax(p2);
     const Eigen::Vector3d d = q - p;
-    if (d.norm() < 1e-9 || b.contains(q) || (p2.array() < lo.array()).any() || (p2.array() > hi.array()).any())
-      return kInf;
+    if (d.norm() < 1e-9 || b.contains(q)) return kInf;
     double t = 1.0;
     for (int a = 0; a < 2; ++a) {
       if (d[a] > 1e-12) t = std::min(t, (hi[a] - p[a]) / d[a]);

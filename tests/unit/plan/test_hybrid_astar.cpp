@@ -422,6 +422,22 @@ TEST(HybridAStar, TheHorizonIsNeverReachedAwayFromTheGoal) {
   EXPECT_GT((p.goal.p - rf.path.back().p).norm(), (p.goal.p - p.start.p).norm() - 0.5 * params.horizon);
 }
 
+// Bounds narrower than two horizon bands (a corridor 1.6 m wide, as a geofence makes it): the
+// start lies inside the band on y. The horizon ends where the line to the goal leaves the bounds
+// in x; before, a start in the band gave the full 7.5 m horizon, beyond the bounds, and the
+// search explored every reachable node (open set empty).
+TEST(HybridAStar, TheHorizonEndsAtTheBoundsAcrossANarrowMap) {
+  const Aabb region{V3(-1.0, -0.8, 0.0), V3(5.0, 0.8, 2.6)};
+  const Scene sc = make_scene({}, region);
+  HybridAStar planner;
+  const SearchResult r = planner.search(ground_problem(*sc.grid, V3(0.0, 0.0, kGround), V3(20.0, 0.0, kGround)));
+  ASSERT_EQ(r.status, PlanStatus::ApproximateSuccess) << r.message;
+  EXPECT_TRUE(r.stats.reached_horizon);
+  EXPECT_LT(r.stats.horizon, 5.0);
+  EXPECT_GT(r.path.back().p.x(), 2.0);
+  EXPECT_LT(r.stats.expansions, 2000u);
+}
+
 // A hovering start boxed in 0.2 m from every wall: no 0.6 s primitive from rest (0.27 m or more)
 // fits, so the open set empties at once; the search then tries half-duration primitives before
 // it gives up. (The closed loop's case, a pocket after an emergency stop, has an exit; this box
