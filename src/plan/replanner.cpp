@@ -39,6 +39,9 @@ Status ReplannerParams::validate() const {
     return Status::failure("ReplannerParams.plan_time_limit_ms must be finite and >= 0");
   if (!(std::isfinite(min_target_distance) && min_target_distance >= 0.0))
     return Status::failure("ReplannerParams.min_target_distance must be finite and >= 0");
+  if (geofence && !(geofence->min.allFinite() && geofence->max.allFinite() &&
+                    (geofence->min.array() < geofence->max.array()).all()))
+    return Status::failure("ReplannerParams.geofence: min and max must be finite with min < max");
   return Status::ok();
 }
 
@@ -85,6 +88,52 @@ class EscapeMap final : public map::OccupancyQuery {
  private:
   const map::OccupancyQuery& m_;
   Aabb box_;
+};
+
+// The map inside a geofence: outside it every cell is Occupied (and inflated), and the bounds
+// are clipped to it in x and y, so searches do not even look there.
+class FencedMap final : public map::OccupancyQuery {
+ public:
+  FencedMap(const map::OccupancyQuery& m, const Geofence& fence) : m_(m), fence_(fence) {}
+  double resolution() const override { return m_.resolution(); }
+  Aabb bounds() const override {
+    Aabb b = m_.bounds();
+    const Eigen::Vector2d lo = b.min.head<2>().cwiseMax(fence_.min), hi = b.max.head<2>().cwiseMin(fence_.max);
+    if ((lo.array() < hi.array()).all()) {  // else (robot far outside): the map's own bounds
+      b.min.head<2>() = lo;
+      b.max.head<2>() = hi;
+    }
+    return b;
+  }
+  map::CellState state(const Eigen::Vector3d& p, map::Predictions pr = map::Predictions::Include) const override {
+    return fence_.contains(p) ? m_.state(p, pr) : map::CellState::Occupied;
+  }
+  bool is_occupied_inflated(const Eigen::Vector3d& p, map::Predictions pr = map::Predictions::Include) const override {
+    return !fence_.contains(p) || m_.is_occupied_inflated(p, pr);
+  }
+  bool ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to, bool inflated,
+                   map::Predictions pr = map::Predictions::Include, Eigen::Vector3d* hit = nullptr) const override {
+    if (!fence_.contains(from)) {
+      if (hit) *hit = from;
+      return true;
+    }
+    if (fence_.contains(to)) return m_.ray_blocked(from, to, inflated, pr, hit);  // the fence is convex
+    // Where the segment leaves the fence (slab test in x and y); the map decides before that.
+    double t_exit = 1.0;
+    for (int a = 0; a < 2; ++a) {
+      const double d = to[a] - from[a];
+      if (d > 0.0) t_exit = std::min(t_exit, (fence_.max[a] - from[a]) / d);
+      if (d < 0.0) t_exit = std::min(t_exit, (fence_.min[a] - from[a]) / d);
+    }
+    const Eigen::Vector3d exit = from + (to - from) * std::clamp(t_exit, 0.0, 1.0);
+    if (m_.ray_blocked(from, exit, inflated, pr, hit)) return true;
+    if (hit) *hit = exit;
+    return true;
+  }
+
+ private:
+  const map::OccupancyQuery& m_;
+  Geofence fence_;
 };
 
 struct Replanner::Impl {
@@ -326,8 +375,12 @@ Status Replanner::set_goal(const Goal& goal) {
   return Status::ok();
 }
 
-ReplanStep Replanner::update(double now, const State& odom, const map::OccupancyQuery& map) {
+ReplanStep Replanner::update(double now, const State& odom, const map::OccupancyQuery& unfenced) {
   Impl& I = *impl_;
+  const std::optional<FencedMap> fenced =
+      I.params.geofence ? std::optional<FencedMap>(std::in_place, unfenced, *I.params.geofence) : std::nullopt;
+  const map::OccupancyQuery& map = fenced ? static_cast<const map::OccupancyQuery&>(*fenced) : unfenced;
+
   ReplanStep step;
   step.last_status = I.last_status;
   step.timings = I.last_timings;

@@ -114,6 +114,8 @@ TrialResult run_trial(const TrialSpec& spec) {
   // "the robot is within goal_tolerance" under perfect tracking.
   const double plan_tolerance = std::max(0.05, std::min(spec.goal_tolerance, spec.goal_tolerance * 2.0 / 3.0));
   po.replanner.goal_tolerance = plan_tolerance;
+  if (const Aabb& b = world.bounds(); spec.geofence && (b.min.head<2>().array() < b.max.head<2>().array()).all())
+    po.replanner.geofence = plan::Geofence{b.min.head<2>(), b.max.head<2>()};
   po.planner_factory = planner_factory(spec.method);
   po.timing_history = static_cast<std::size_t>(spec.timeout_s * spec.control_rate_hz) + 16;
   std::string notes;

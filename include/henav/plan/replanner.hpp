@@ -29,8 +29,11 @@
 // at the robot's own position, e.g. a cell just seen beside it), the box the body covers there is
 // treated as free for planning and for the safety check until the robot has left it; without
 // this every planner refuses and the robot hovers in place until the trial's timeout.
+// Geofence (ours): with params.geofence set, every map query the replanner and its planner make
+// sees Occupied outside the fence, so no plan, target or detour leaves it.
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -52,6 +55,15 @@ enum class ReplanState : std::uint8_t { Init = 0, WaitTarget, GenNewTraj, Replan
 HENAV_API std::string_view to_string(ReplanState state) noexcept;
 
 // Defaults: EGO / HE-Nav launch values (planner-spec.md §3) unless marked "ours".
+// An x-y rectangle (world frame, metres); z is bounded by the map's floor and ceiling.
+struct Geofence {
+  Eigen::Vector2d min = Eigen::Vector2d::Zero();
+  Eigen::Vector2d max = Eigen::Vector2d::Zero();
+  bool contains(const Eigen::Vector3d& p) const {
+    return p.x() >= min.x() && p.x() <= max.x() && p.y() >= min.y() && p.y() <= max.y();
+  }
+};
+
 struct HENAV_API ReplannerParams {
   AgPlannerParams planner{};
   RobotLimits limits{};
@@ -66,6 +78,10 @@ struct HENAV_API ReplannerParams {
   double min_target_distance = 0.2; // m: closer local targets are not planned to (EGO)
   double goal_tolerance = 0.3;      // m, used when set_goal gets no tolerance (<= 0)
   std::uint64_t seed = 1;           // for the third fallback stage
+  // Horizontal box every plan, local target and safety check stays inside: outside it every
+  // cell is Occupied (ours; the original planners had the same limit from their fixed map
+  // size). Unset: no fence. Trials set it to the world's bounds.
+  std::optional<Geofence> geofence;
   Status validate() const;
 };
 

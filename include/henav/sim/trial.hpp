@@ -53,6 +53,11 @@ struct HENAV_API TrialSpec {
   // produced a trajectory: a method that cannot plan from the start would otherwise replan at
   // the control rate until the timeout (ours; 300 = 3 s of updates at 100 Hz).
   int max_failures_without_trajectory = 300;
+  // Plans stay inside the world's x-y bounds (ReplannerParams::geofence), as the original
+  // planners stayed inside their fixed map; without it the robot can leave a corridor by its
+  // open end and fly round the outside of its side walls. Not applied to a world whose bounds
+  // are empty. Off by default: with it the corridor's searches get much slower (docs/sim.md).
+  bool geofence = false;
   // Additions (defaults keep the fields above the whole story):
   // A hand-made world used instead of generate_world(world, seed); required when world is Custom.
   // Its start and goal are the trial's.

@@ -175,5 +175,51 @@ TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
   EXPECT_NE(rp.update(t + 0.5, still, *grid).state, ReplanState::EmergencyStop);  // at rest -> GEN_NEW_TRAJ
 }
 
+// A 1 m wall across y -1 .. 3: without a fence the robot drives round its end at y < -1 (cheap);
+// with the fence at y >= -1.2 that way is outside, so it flies over, and nothing it plans or
+// follows leaves the fence.
+TEST(Replanner, StaysInsideTheGeofence) {
+  const Aabb region{V3(-1.0, -3.0, 0.0), V3(9.0, 3.0, 2.6)};
+  const sim::World world = test::box_world({{V3(3.0, -1.0, 0.0), V3(3.3, 3.0, 1.0)}}, region);
+  const auto grid = test::grid_from_world(world, region);
+  const V3 start(0.0, 0.0, 0.1), goal(7.0, 0.0, 0.1);
+  ReplannerParams fenced;
+  fenced.geofence = Geofence{Eigen::Vector2d(-1.0, -1.2), Eigen::Vector2d(9.0, 3.0)};
+  ASSERT_TRUE(fenced.validate().is_ok());
+  for (const bool with_fence : {false, true}) {
+    Replanner rp(with_fence ? fenced : ReplannerParams{});
+    Goal g;
+    g.p = goal;
+    ASSERT_TRUE(rp.set_goal(g).is_ok());
+    State odom;
+    odom.p = start;
+    odom.yaw = 0.0;
+    double min_y = 0.0, max_z = 0.0;
+    for (double t = 0.0; t < 30.0 && !rp.goal_reached(); t += 0.02) {
+      rp.update(t, odom, *grid);
+      const Setpoint sp = rp.setpoint(t + 0.02);
+      ASSERT_FALSE(world.collides(RobotBody{}, Pose::from_xyz_yaw(sp.p, sp.yaw))) << "t = " << t;
+      if (with_fence && rp.has_trajectory()) {  // the whole adopted trajectory, not only the part flown
+        const Trajectory& tr = rp.trajectory();
+        for (double s = tr.start_time(); s <= tr.end_time(); s += 0.05)
+          ASSERT_GE(tr.sample(s).p.y() - RobotBody{}.footprint_radius(), -1.2 - 0.1) << "t = " << t;
+      }
+      min_y = std::min(min_y, sp.p.y());
+      max_z = std::max(max_z, sp.p.z());
+      odom = to_state(sp);
+    }
+    EXPECT_TRUE(rp.goal_reached()) << "fence " << with_fence << " at " << odom.p.transpose();
+    if (with_fence) {
+      EXPECT_GT(max_z, 1.0) << "flies over the wall";
+    } else {
+      EXPECT_LT(min_y, -1.0) << "drives round the wall's end";
+      EXPECT_LT(max_z, 0.5);
+    }
+  }
+  ReplannerParams bad;
+  bad.geofence = Geofence{Eigen::Vector2d(1.0, 0.0), Eigen::Vector2d(0.0, 1.0)};
+  EXPECT_NE(bad.validate().message().find("geofence"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace henav::plan
