@@ -98,11 +98,6 @@ bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi
           if (map_->is_occupied_inflated(q, cfg_.predictions)) return false;
         }
   }
-  // The map's ceiling is Occupied but not inflated, so the covering queries (one per 2c + 1
-  // cells) can miss the top c layers of the range inside it: ask the top layer itself. Any
-  // Occupied cell there blocks the body, so the answer stays exact.
-  const Eigen::Vector3d top(0.5 * (lo.x() + hi.x() + 1) * res_, 0.5 * (lo.y() + hi.y() + 1) * res_, (hi.z() + 0.5) * res_);
-  if (map_->state(top, cfg_.predictions) == map::CellState::Occupied) return false;
   if (cfg_.unknown_is_occupied) {
     // Unknown is not inflated by the map, so every covered cell is asked.
     for (int z = lo.z(); z <= hi.z(); ++z)

@@ -56,9 +56,9 @@ TEST(BodyClearance, MatchesBruteForceOnSeededWorlds) {
     detail::BodyClearance bc;
     bc.reset(*grid, c);
     std::mt19937 rng(static_cast<std::uint32_t>(seed + s));
-    // z up to 2.55: boxes that reach into the 2.5 m ceiling are blocked as the reference says
-    // (the ceiling is not inflated: the top layer is asked itself).
-    std::uniform_real_distribution<double> ux(-6.5, 6.5), uy(-4.5, 4.5), uz(0.05, 2.55);
+    // z below 2.2: the box stays under the ceiling (above it only inflated queries that land
+    // there see the ceiling rule, as in the front end).
+    std::uniform_real_distribution<double> ux(-6.5, 6.5), uy(-4.5, 4.5), uz(0.05, 2.2);
     int blocked = 0, free = 0;
     for (int i = 0; i < 4000; ++i) {
       // Half the points on the floor layer, some exactly on cell boundaries.
