@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <string>
 
 #include "agp_test_util.hpp"
@@ -26,8 +27,9 @@ struct Loop {
   bool emergency = false;
   std::string message;  // of the first emergency stop
 };
+// `each` (optional) sees the replanner after every update.
 Loop run_loop(Replanner& rp, const sim::World& world, const map::OccupancyQuery& m, const V3& start, const V3& goal,
-              double t_max) {
+              double t_max, const std::function<void(const Replanner&)>& each = {}) {
   Goal g;
   g.p = goal;
   EXPECT_TRUE(rp.set_goal(g).is_ok());
@@ -38,6 +40,7 @@ Loop run_loop(Replanner& rp, const sim::World& world, const map::OccupancyQuery&
   for (; l.t < t_max && !rp.goal_reached(); l.t += 0.02) {
     const ReplanStep step = rp.update(l.t, l.odom, m);
     if (step.replanned) ++l.replans_seen;
+    if (each) each(rp);
     if (step.state == ReplanState::EmergencyStop && !l.emergency) {
       l.emergency = true;
       l.message = step.message;
@@ -176,44 +179,33 @@ TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
 }
 
 // A 1 m wall across y -1 .. 3: without a fence the robot drives round its end at y < -1 (cheap);
-// with the fence at y >= -1.2 that way is outside, so it flies over, and nothing it plans or
-// follows leaves the fence.
+// with the fence at y >= -1.2 that way is outside, so it flies over, and no trajectory it adopts
+// leaves the fence.
 TEST(Replanner, StaysInsideTheGeofence) {
   const Aabb region{V3(-1.0, -3.0, 0.0), V3(9.0, 3.0, 2.6)};
   const sim::World world = test::box_world({{V3(3.0, -1.0, 0.0), V3(3.3, 3.0, 1.0)}}, region);
   const auto grid = test::grid_from_world(world, region);
-  const V3 start(0.0, 0.0, 0.1), goal(7.0, 0.0, 0.1);
   ReplannerParams fenced;
   fenced.geofence = Geofence{Eigen::Vector2d(-1.0, -1.2), Eigen::Vector2d(9.0, 3.0)};
   ASSERT_TRUE(fenced.validate().is_ok());
   for (const bool with_fence : {false, true}) {
     Replanner rp(with_fence ? fenced : ReplannerParams{});
-    Goal g;
-    g.p = goal;
-    ASSERT_TRUE(rp.set_goal(g).is_ok());
-    State odom;
-    odom.p = start;
-    odom.yaw = 0.0;
-    double min_y = 0.0, max_z = 0.0;
-    for (double t = 0.0; t < 30.0 && !rp.goal_reached(); t += 0.02) {
-      rp.update(t, odom, *grid);
-      const Setpoint sp = rp.setpoint(t + 0.02);
-      ASSERT_FALSE(world.collides(RobotBody{}, Pose::from_xyz_yaw(sp.p, sp.yaw))) << "t = " << t;
-      if (with_fence && rp.has_trajectory()) {  // the whole adopted trajectory, not only the part flown
-        const Trajectory& tr = rp.trajectory();
-        for (double s = tr.start_time(); s <= tr.end_time(); s += 0.05)
-          ASSERT_GE(tr.sample(s).p.y() - RobotBody{}.footprint_radius(), -1.2 - 0.1) << "t = " << t;
-      }
-      min_y = std::min(min_y, sp.p.y());
-      max_z = std::max(max_z, sp.p.z());
-      odom = to_state(sp);
-    }
-    EXPECT_TRUE(rp.goal_reached()) << "fence " << with_fence << " at " << odom.p.transpose();
+    double min_y = 0.0;  // over every adopted trajectory, less the body's footprint radius
+    const auto track = [&](const Replanner& r) {
+      if (!r.has_trajectory()) return;
+      const Trajectory& tr = r.trajectory();
+      for (double s = tr.start_time(); s <= tr.end_time(); s += 0.05)
+        min_y = std::min(min_y, tr.sample(s).p.y() - RobotBody{}.footprint_radius());
+    };
+    const Loop l = run_loop(rp, world, *grid, V3(0.0, 0.0, 0.1), V3(7.0, 0.0, 0.1), 30.0, track);
+    EXPECT_TRUE(rp.goal_reached()) << "fence " << with_fence << " at " << l.odom.p.transpose();
+    EXPECT_FALSE(l.collided);
     if (with_fence) {
-      EXPECT_GT(max_z, 1.0) << "flies over the wall";
+      EXPECT_GE(min_y, -1.2 - 0.1);
+      EXPECT_GT(l.max_z, 1.0) << "flies over the wall";
     } else {
-      EXPECT_LT(min_y, -1.0) << "drives round the wall's end";
-      EXPECT_LT(max_z, 0.5);
+      EXPECT_LT(min_y, -1.2 - 0.1) << "drives round the wall's end";
+      EXPECT_LT(l.max_z, 0.5);
     }
   }
   ReplannerParams bad;
