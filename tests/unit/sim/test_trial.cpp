@@ -156,6 +156,39 @@ TEST(Trial, SameSpecGivesTheSameResult) {
   EXPECT_GT(differ, c.path.size() / 2);
 }
 
+// A 1 m wall whose only way round lies outside the world's bounds (y < -1.2): without the fence
+// the robot drives out of the world and round it; with TrialSpec::geofence it flies over.
+TEST(Trial, TheGeofenceKeepsTheRobotInsideTheWorld) {
+  WorldSpec w;
+  w.kind = WorldKind::Custom;
+  w.bounds = Aabb{V3(-2, -1.2, 0), V3(10, 4, 5)};
+  w.obstacles = {Primitive::box(SemanticClass::Wall, V3(4, 1.4, 0.5), V3(0.15, 2.4, 0.5))};
+  w.start = V3(0, 0, 0.1);
+  w.goal = V3(8, 0, 0.1);
+  TrialSpec spec;
+  spec.world = WorldKind::Custom;
+  spec.custom_world = World(w);
+  spec.method = Method::Ag;
+  spec.sensing = Sensing::Truth;
+  spec.timeout_s = 30.0;
+  for (const bool fence : {false, true}) {
+    spec.geofence = fence;
+    const TrialResult r = run_trial(spec);
+    ASSERT_TRUE(r.success) << "fence " << fence << ": " << r.message;
+    double min_y = 0.0, max_z = 0.0;
+    for (const TrialSample& s : r.path) {
+      min_y = std::min(min_y, s.p.y());
+      max_z = std::max(max_z, s.p.z());
+    }
+    if (fence) {
+      EXPECT_GE(min_y, -1.2) << "left the world";
+      EXPECT_GT(max_z, 1.0) << "flew over the wall";
+    } else {
+      EXPECT_LT(min_y, -1.2) << "went round outside the world";
+    }
+  }
+}
+
 TEST(Trial, TimeoutEndsTheTrial) {
   TrialSpec spec;
   spec.world = WorldKind::Custom;
