@@ -54,7 +54,6 @@ enum class ReplanState : std::uint8_t { Init = 0, WaitTarget, GenNewTraj, Replan
 
 HENAV_API std::string_view to_string(ReplanState state) noexcept;
 
-// Defaults: EGO / HE-Nav launch values (planner-spec.md §3) unless marked "ours".
 // An x-y rectangle (world frame, metres); z is bounded by the map's floor and ceiling.
 struct Geofence {
   Eigen::Vector2d min = Eigen::Vector2d::Zero();
@@ -64,6 +63,7 @@ struct Geofence {
   }
 };
 
+// Defaults: EGO / HE-Nav launch values (planner-spec.md §3) unless marked "ours".
 struct HENAV_API ReplannerParams {
   AgPlannerParams planner{};
   RobotLimits limits{};
@@ -80,7 +80,7 @@ struct HENAV_API ReplannerParams {
   std::uint64_t seed = 1;           // for the third fallback stage
   // Horizontal box every plan, local target and safety check stays inside: outside it every
   // cell is Occupied (ours; the original planners had the same limit from their fixed map
-  // size). Unset: no fence. Trials set it to the world's bounds.
+  // size). Unset: no fence. Trials set it to the world's bounds with TrialSpec::geofence.
   std::optional<Geofence> geofence;
   Status validate() const;
 };
