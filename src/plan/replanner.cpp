@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <random>
 #include <utility>
@@ -39,6 +40,9 @@ Status ReplannerParams::validate() const {
     return Status::failure("ReplannerParams.plan_time_limit_ms must be finite and >= 0");
   if (!(std::isfinite(min_target_distance) && min_target_distance >= 0.0))
     return Status::failure("ReplannerParams.min_target_distance must be finite and >= 0");
+  if (!(std::isfinite(retry_interval) && retry_interval >= 0.0 && std::isfinite(max_retry_interval) &&
+        max_retry_interval >= retry_interval))
+    return Status::failure("ReplannerParams.retry_interval must be finite and >= 0, max_retry_interval >= it");
   if (geofence && !(geofence->min.allFinite() && geofence->max.allFinite() &&
                     (geofence->min.array() < geofence->max.array()).all()))
     return Status::failure("ReplannerParams.geofence: min and max must be finite with min < max");
@@ -153,6 +157,8 @@ struct Replanner::Impl {
   State last_odom;
   double last_safety = -1e300;
   int consecutive_failures = 0;
+  static constexpr double kNoWait = std::numeric_limits<double>::lowest();
+  double next_attempt = kNoWait;  // GenNewTraj waits until then after failures (retry backoff)
   bool reached = false;
   ReplannerStats stats;
   PlanStatus last_status = PlanStatus::InvalidInput;
@@ -395,6 +401,7 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
   if (I.state == ReplanState::Init) I.state = ReplanState::WaitTarget;
   if (I.goal_is_new && I.goal) {
     I.goal_is_new = false;
+    I.next_attempt = Impl::kNoWait;
     I.guide_start = odom.p;
     if (odom.mode == Mode::Ground) I.guide_start.z() = I.ground_z();
     I.state = I.state == ReplanState::EmergencyStop ? ReplanState::EmergencyStop : ReplanState::GenNewTraj;
@@ -409,11 +416,20 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
       case ReplanState::WaitTarget:
         break;
       case ReplanState::GenNewTraj: {
+        if (now < I.next_attempt) {
+          ++I.stats.deferred;
+          step.message = "waiting to retry after a failed plan";
+          break;
+        }
         State start = odom;
         start.a.setZero();
         if (I.plan_with_fallback(start, map, now, &step)) {
           ++I.stats.new_trajectories;
           I.state = ReplanState::ExecTraj;
+          I.next_attempt = Impl::kNoWait;
+        } else {
+          const int doublings = std::min(I.consecutive_failures - 1, 30);
+          I.next_attempt = now + std::min(I.params.max_retry_interval, I.params.retry_interval * std::ldexp(1.0, doublings));
         }
         break;
       }

@@ -178,6 +178,54 @@ TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
   EXPECT_NE(rp.update(t + 0.5, still, *grid).state, ReplanState::EmergencyStop);  // at rest -> GEN_NEW_TRAJ
 }
 
+// Boxed in between two floor-to-ceiling walls, every GenNewTraj fails: the retries back off
+// (0.1, 0.2, 0.4, 0.8, then every 1 s) instead of running the three stages in every update, and
+// once the way opens the next retry, at most max_retry_interval later, finds a plan.
+TEST(Replanner, BacksOffWhileNoPlanExists) {
+  const Aabb region{V3(-1, -3, 0), V3(10, 3, 2.6)};
+  const auto boxed = test::grid_from_world(
+      test::box_world({{V3(1.0, -3.5, 0.0), V3(1.2, 3.5, 2.6)}, {V3(-0.6, -3.5, 0.0), V3(-0.4, 3.5, 2.6)}}, region),
+      region);
+  const auto open = test::grid_from_world(test::box_world({}, region), region);
+  for (const double interval : {0.0, 0.1}) {
+    ReplannerParams params;
+    params.planner.front_end.pool_size = 3000;  // fail fast
+    params.retry_interval = interval;
+    Replanner rp(params);
+    Goal g;
+    g.p = V3(8, 0, 0.1);
+    ASSERT_TRUE(rp.set_goal(g).is_ok());
+    State odom;
+    odom.p = V3(0, 0, 0.1);
+    odom.yaw = 0.0;
+    int updates = 0;
+    const double t_boxed = interval == 0.0 ? 0.2 : 3.0;  // (every update fails slowly)
+    for (int k = 0; k * 0.01 < t_boxed - 1e-9; ++k, ++updates) rp.update(k * 0.01, odom, *boxed);
+    EXPECT_EQ(rp.stats().new_trajectories, 0);
+    if (interval == 0.0) {
+      EXPECT_EQ(rp.stats().failures, updates);  // EGO: every update
+      EXPECT_EQ(rp.stats().deferred, 0);
+      continue;
+    }
+    EXPECT_EQ(rp.stats().failures, 6);  // t = 0, 0.1, 0.3, 0.7, 1.5, 2.5
+    EXPECT_EQ(rp.stats().deferred, updates - 6);
+    EXPECT_LE(rp.stats().plan_calls, 18);
+    double t = 3.0;
+    for (int k = 300; k <= 410 && rp.stats().new_trajectories == 0; ++k) {
+      t = k * 0.01;
+      rp.update(t, odom, *open);
+    }
+    EXPECT_EQ(rp.stats().new_trajectories, 1) << "no plan by t = " << t;
+    EXPECT_EQ(rp.stats().failures, 6);
+    EXPECT_EQ(rp.state(), ReplanState::ExecTraj);
+    EXPECT_GE(t, 3.5 - 1e-9);  // the retry after 2.5 + 1.0 (or the next update, by rounding)
+    EXPECT_LE(t, 3.51 + 1e-9);
+  }
+  ReplannerParams bad;
+  bad.max_retry_interval = 0.05;  // below retry_interval
+  EXPECT_NE(bad.validate().message().find("retry_interval"), std::string::npos);
+}
+
 // A 1 m wall across y -1 .. 3: without a fence the robot drives round its end at y < -1 (cheap);
 // with the fence at y >= -1.2 that way is outside, so it flies over, and no trajectory it adopts
 // leaves the fence.
