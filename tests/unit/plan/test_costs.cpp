@@ -174,6 +174,38 @@ TEST(CostTermCurvature, KnownValueAndSignsOfTurn) {
   EXPECT_LT(test::fd_gradient_error(term, right, 1e-7), kTol);
 }
 
+// Near rest (segments under l0 = 5 % of max_vel * dt) the turn angle is noise: the run fades
+// out smoothly, so the cost stays bounded and its gradient matches finite differences in the
+// fade band too. Before, a rest-to-rest end (last points ~1e-4 m apart) made kappa explode and
+// NLopt's line search fail (141 of 1774 solver runs in BM_AgPlan*, now 0).
+TEST(CostTermCurvature, FadesOutNearRest) {
+  CostContext ctx;
+  ctx.ground.assign(3, 1);
+  CurvatureCost term(1.0, 0.5);
+  term.set_context(&ctx);
+  const double l0 = CurvatureCost::kRestSpeedFraction * ctx.max_vel * ctx.dt;
+  const auto turn = [](double la, double lb) {  // a along x, then a 90 degree left turn
+    Eigen::MatrixXd q(3, 3);
+    q << 0, la, la, 0, 0, lb, 0.1, 0.1, 0.1;
+    return q;
+  };
+  const auto full = [&](double la) { return std::pow(M_PI / 2 / la - 0.5, 2); };
+  EXPECT_EQ(test::term_cost(term, turn(1e-4, 0.4)), 0.0);  // |a| below l0
+  EXPECT_EQ(test::term_cost(term, turn(0.4, 1e-4)), 0.0);  // |b| below l0
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(3, 3);
+  term.evaluate(turn(0.4, 1e-4), g);
+  EXPECT_EQ(g.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_NEAR(test::term_cost(term, turn(2.0 * l0, 0.4)), full(2.0 * l0), 1e-9 * full(2.0 * l0));  // weight 1
+  const double mid = test::term_cost(term, turn(1.5 * l0, 0.4));  // weight 1/2
+  EXPECT_NEAR(mid, 0.5 * full(1.5 * l0), 1e-9 * full(1.5 * l0));
+  for (const double la : {1.1 * l0, 1.5 * l0, 1.9 * l0}) {
+    EXPECT_LT(test::fd_gradient_error(term, turn(la, 0.3), 1e-7), 1e-4) << "|a| = " << la;
+  }
+  for (const double lb : {1.2 * l0, 1.7 * l0}) {
+    EXPECT_LT(test::fd_gradient_error(term, turn(0.05, lb), 1e-7), 1e-4) << "|b| = " << lb;
+  }
+}
+
 TEST(CostTermCurvature, ZeroOnStraightOrAerial) {
   CostContext ctx;
   ctx.ground.assign(10, 1);
