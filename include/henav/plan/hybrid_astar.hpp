@@ -64,18 +64,20 @@ struct HybridAStarParams {
   bool use_time_dimension = false; // also hash by time index (FP dynamic mode)
   double time_resolution = 0.8;    // s (FP)
   // Heuristic = lambda_heu * (1 + tie_breaker) * OBVP cost: FP's formula, so the effective weight
-  // is ~2 * lambda_heu (4 here; 10 with FP's 5.0, 6 with TABV's 3.0): greedy, not admissible.
-  // FP's 5.0 drowns the accumulated energy in g and the search flies wherever flight closes
-  // distance fastest (docs/plan-frontend.md, Heuristic, has the measurement).
-  double lambda_heu = 2.0;         // (ours, measured; FP 5.0)
+  // is ~2 * lambda_heu (2 here; 10 with FP's 5.0, 6 with TABV's 3.0): not admissible.
+  // A greedier weight drowns the accumulated energy in g and the search flies wherever flight
+  // closes distance fastest; after a take-off each replan then flies on to its horizon instead
+  // of landing (docs/plan-frontend.md, Heuristic, has the measurements: 5 -> 2 in session 3,
+  // 2 -> 1 in session 8).
+  double lambda_heu = 1.0;         // (ours, measured; FP 5.0)
   // Bounded search: after escalation_expansions expansions without a result the search starts
-  // again with the weight multiplied by escalation_factor, up to max_lambda_heu (at most two
+  // again with the weight multiplied by escalation_factor, up to max_lambda_heu (at most three
   // restarts with these defaults). Hard problems (dead ends, a long corridor) then finish as
   // greedily as FP's search instead of running for seconds; easy ones never restart. Restarting
   // (not re-keying the open set) matters: the nodes so far hold the search in the basin that
   // trapped it. 0 keeps lambda_heu fixed (ours, measured: docs/plan-frontend.md).
   std::size_t escalation_expansions = 2000;
-  double escalation_factor = 2.5;  // 2 -> 5 (FP's weight) -> 12.5
+  double escalation_factor = 2.5;  // 1 -> 2.5 -> 6.25 -> 12.5
   double max_lambda_heu = 12.5;
   double tie_breaker = 1.0001;     // (FP)
   double w_time = 10.0;            // time weight rho (FP)

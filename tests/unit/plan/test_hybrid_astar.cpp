@@ -78,7 +78,7 @@ TEST(HybridAStar, ParamsValidate) {
   EXPECT_TRUE(p.validate().is_ok());
   EXPECT_EQ(p.accel_samples, 5);
   EXPECT_DOUBLE_EQ(p.max_tau, 0.6);
-  EXPECT_DOUBLE_EQ(p.lambda_heu, 2.0);
+  EXPECT_DOUBLE_EQ(p.lambda_heu, 1.0);
   EXPECT_DOUBLE_EQ(p.w_time, 10.0);
   EXPECT_EQ(p.pool_size, 100000u);
   p.max_tau = 0.0;
@@ -98,7 +98,7 @@ TEST(HybridAStar, ParamsValidate) {
   p.escalation_factor = 0.5;
   EXPECT_NE(p.validate().message().find("escalation_factor"), std::string::npos);
   p = {};
-  p.max_lambda_heu = 1.0;  // below lambda_heu
+  p.max_lambda_heu = 0.5;  // below lambda_heu
   EXPECT_NE(p.validate().message().find("max_lambda_heu"), std::string::npos);
 }
 
@@ -273,11 +273,15 @@ TEST(HybridAStar, FliesOverAFullWidthBarrierAndLands) {
   EXPECT_EQ(r.stats.energy.landings, 1);
   EXPECT_EQ(rep.samples.back().mode, Mode::Ground);
   EXPECT_GT(rep.ground_time, 0.0);
-  // It lands again soon after the barrier instead of flying to the goal.
+  // It flies only over the barrier (climb and descent of ~1 m each take >= 2.2 s at 3 m/s^2):
+  // 3.0 s of flight and 4.9 kJ. Where it lands is the search's choice: lambda_heu 2 landed at
+  // x 4.9 but flew 4.2 s on a longer route (6.2 kJ), lambda_heu 1 lands at x 5.8.
   double landed_x = std::numeric_limits<double>::infinity();
   for (std::size_t i = 1; i < rep.samples.size(); ++i)
     if (rep.samples[i - 1].mode == Mode::Aerial && rep.samples[i].mode == Mode::Ground) landed_x = rep.samples[i].p.x();
-  EXPECT_LT(landed_x, 5.5);
+  EXPECT_LT(landed_x, 6.0 - 0.1);
+  EXPECT_LE(rep.aerial_time, 3.5);
+  EXPECT_LT(r.stats.energy_j, 5500.0);
 }
 
 TEST(HybridAStar, DrivingAroundCostsLessEnergyThanForcedFlight) {
@@ -295,7 +299,7 @@ TEST(HybridAStar, DrivingAroundCostsLessEnergyThanForcedFlight) {
   EXPECT_LT(ra.stats.energy_j, ro.stats.energy_j);
 }
 
-// The barrier scene needs ~4600 nodes at lambda_heu 2 and ~1700 at 5 or more: with a 3000-node
+// The barrier scene needs ~4600 nodes at lambda_heu 2 (more at 1) and ~1700 at 5 or more: with a 3000-node
 // pool only the escalated search finds the path (the corridor's seconds-long searches, in small).
 TEST(HybridAStar, EscalationRestartsAHardSearchGreedier) {
   const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
@@ -306,13 +310,13 @@ TEST(HybridAStar, EscalationRestartsAHardSearchGreedier) {
   const SearchResult fixed = HybridAStar(params).search(p);
   EXPECT_EQ(fixed.status, PlanStatus::PoolExhausted) << fixed.message;
   EXPECT_EQ(fixed.stats.escalations, 0);
-  EXPECT_DOUBLE_EQ(fixed.stats.lambda_heu, 2.0);
+  EXPECT_DOUBLE_EQ(fixed.stats.lambda_heu, 1.0);
 
   params.escalation_expansions = 200;
   HybridAStar planner(params);
   const SearchResult r = planner.search(p);
   ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
-  EXPECT_EQ(r.stats.escalations, 2);  // 2 -> 5 -> 12.5 (max_lambda_heu), then no more
+  EXPECT_EQ(r.stats.escalations, 3);  // 1 -> 2.5 -> 6.25 -> 12.5 (max_lambda_heu), then no more
   EXPECT_DOUBLE_EQ(r.stats.lambda_heu, 12.5);
   EXPECT_GT(r.stats.expansions, 2 * params.escalation_expansions);  // counts every round
   EXPECT_LE(r.stats.nodes_allocated, params.pool_size);             // the last round's nodes
@@ -330,7 +334,7 @@ TEST(HybridAStar, EasySearchesNeverEscalate) {
   ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
   ASSERT_LT(fixed.stats.expansions, 200u);
   EXPECT_EQ(r.stats.escalations, 0);
-  EXPECT_DOUBLE_EQ(r.stats.lambda_heu, 2.0);
+  EXPECT_DOUBLE_EQ(r.stats.lambda_heu, 1.0);
   EXPECT_EQ(r.stats.expansions, fixed.stats.expansions);
   EXPECT_DOUBLE_EQ(r.stats.best_cost, fixed.stats.best_cost);
 }
