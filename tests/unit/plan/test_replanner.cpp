@@ -53,6 +53,22 @@ Loop run_loop(Replanner& rp, const sim::World& world, const map::OccupancyQuery&
   return l;
 }
 
+// A replanner with a small node pool (it fails fast once boxed in), heading for `goal`.
+Replanner fail_fast_replanner(ReplannerParams params, const V3& goal) {
+  params.planner.front_end.pool_size = 3000;
+  Replanner rp(params);
+  Goal g;
+  g.p = goal;
+  EXPECT_TRUE(rp.set_goal(g).is_ok());
+  return rp;
+}
+
+State resting_at(const V3& p) {
+  State s;
+  s.p = p;
+  s.yaw = 0.0;
+  return s;
+}
 
 TEST(Replanner, ParamsAndBadInputs) {
   ReplannerParams p;
@@ -146,15 +162,8 @@ TEST(Replanner, TargetsPastAnObstacleThatCoversTheGuideAtTheHorizon) {
 TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
   const Aabb region{V3(-1, -3, 0), V3(10, 3, 2.6)};
   const auto empty = test::grid_from_world(test::box_world({}, region), region);
-  ReplannerParams params;
-  params.planner.front_end.pool_size = 3000;  // fail fast once boxed in
-  Replanner rp(params);
-  Goal g;
-  g.p = V3(8, 0, 0.1);
-  ASSERT_TRUE(rp.set_goal(g).is_ok());
-  State odom;
-  odom.p = V3(0, 0, 0.1);
-  odom.yaw = 0.0;
+  Replanner rp = fail_fast_replanner({}, V3(8, 0, 0.1));
+  State odom = resting_at(V3(0, 0, 0.1));
   double t = 0.0;
   for (; t < 1.0; t += 0.02) {
     rp.update(t, odom, *empty);
@@ -189,15 +198,9 @@ TEST(Replanner, BacksOffWhileNoPlanExists) {
   const auto open = test::grid_from_world(test::box_world({}, region), region);
   for (const double interval : {0.0, 0.1}) {
     ReplannerParams params;
-    params.planner.front_end.pool_size = 3000;  // fail fast
     params.retry_interval = interval;
-    Replanner rp(params);
-    Goal g;
-    g.p = V3(8, 0, 0.1);
-    ASSERT_TRUE(rp.set_goal(g).is_ok());
-    State odom;
-    odom.p = V3(0, 0, 0.1);
-    odom.yaw = 0.0;
+    Replanner rp = fail_fast_replanner(params, V3(8, 0, 0.1));
+    const State odom = resting_at(V3(0, 0, 0.1));
     int updates = 0;
     const double t_boxed = interval == 0.0 ? 0.2 : 3.0;  // (every update fails slowly)
     for (int k = 0; k * 0.01 < t_boxed - 1e-9; ++k, ++updates) rp.update(k * 0.01, odom, *boxed);
