@@ -299,8 +299,9 @@ TEST(HybridAStar, DrivingAroundCostsLessEnergyThanForcedFlight) {
   EXPECT_LT(ra.stats.energy_j, ro.stats.energy_j);
 }
 
-// The barrier scene needs ~4600 nodes at lambda_heu 2 (more at 1) and ~1700 at 5 or more: with a 3000-node
-// pool only the escalated search finds the path (the corridor's seconds-long searches, in small).
+// The barrier scene needs more than 3000 nodes at lambda_heu 1 (~4600 at 2) and ~1700 at 5 or
+// more: with a 3000-node pool only the escalated search finds the path (the corridor's
+// seconds-long searches, in small).
 TEST(HybridAStar, EscalationRestartsAHardSearchGreedier) {
   const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
   const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));

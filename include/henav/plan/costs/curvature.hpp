@@ -9,8 +9,9 @@
 // kRestSpeedFraction * max_vel * dt (a segment that short is the robot at under 5 % of its speed).
 // Without it the rest-to-rest ends, whose last points a least-squares fit leaves ~1e-4 m apart,
 // gave kappa in the hundreds and gradients the line search could not follow (NLopt FAILURE,
-// measured in docs/plan-backend.md). Default weight 0.1 is ours: TABV uses 1e-4 and AGRNav 5e-3 against a ts-scaled
-// smoothness of weight 10, which does not transfer to EGO's unscaled J_s. No allocation.
+// measured in docs/plan-backend.md). Default weight 0.1 is ours: TABV uses 1e-4 and AGRNav
+// 5e-3 against a ts-scaled smoothness of weight 10, which does not transfer to EGO's unscaled
+// J_s. No allocation.
 #include "henav/plan/cost_term.hpp"
 
 namespace henav::plan {
