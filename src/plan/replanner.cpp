@@ -340,6 +340,7 @@ struct Replanner::Impl {
         has_traj = true;
         traj_start = traj.sample(now).p;
         consecutive_failures = 0;
+        next_attempt = kNoWait;
         step->replanned = true;
         last_safety = now;
         return true;
@@ -347,7 +348,17 @@ struct Replanner::Impl {
     }
     ++consecutive_failures;
     ++stats.failures;
+    const int doublings = std::min(consecutive_failures - 1, 30);
+    next_attempt = now + std::min(params.max_retry_interval, params.retry_interval * std::ldexp(1.0, doublings));
     return false;
+  }
+
+  // Whether the retry backoff skips planning in this update (counted as deferred).
+  bool backing_off(double now, ReplanStep* step) {
+    if (now >= next_attempt) return false;
+    ++stats.deferred;
+    step->message = "waiting to retry after a failed plan";
+    return true;
   }
 
   void emergency_stop(const State& odom, double now) {
@@ -416,20 +427,12 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
       case ReplanState::WaitTarget:
         break;
       case ReplanState::GenNewTraj: {
-        if (now < I.next_attempt) {
-          ++I.stats.deferred;
-          step.message = "waiting to retry after a failed plan";
-          break;
-        }
+        if (I.backing_off(now, &step)) break;
         State start = odom;
         start.a.setZero();
         if (I.plan_with_fallback(start, map, now, &step)) {
           ++I.stats.new_trajectories;
           I.state = ReplanState::ExecTraj;
-          I.next_attempt = Impl::kNoWait;
-        } else {
-          const int doublings = std::min(I.consecutive_failures - 1, 30);
-          I.next_attempt = now + std::min(I.params.max_retry_interval, I.params.retry_interval * std::ldexp(1.0, doublings));
         }
         break;
       }
@@ -438,6 +441,7 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
           I.state = ReplanState::GenNewTraj;
           break;
         }
+        if (I.backing_off(now, &step)) break;  // the current trajectory runs on; the safety check still runs
         if (I.plan_with_fallback(I.state_from_trajectory(now), map, now, &step)) {
           ++I.stats.replans;
           I.state = ReplanState::ExecTraj;
@@ -496,7 +500,7 @@ ReplanStep Replanner::update(double now, const State& odom, const map::Occupancy
     }
     if (!c.collision_free) {
       ++I.stats.safety_triggers;
-      if (I.plan_with_fallback(I.state_from_trajectory(now), map, now, &step)) {
+      if (!I.backing_off(now, &step) && I.plan_with_fallback(I.state_from_trajectory(now), map, now, &step)) {
         ++I.stats.replans;
         I.state = ReplanState::ExecTraj;
       } else if (c.first_collision_t - now < I.params.emergency_time) {

@@ -24,12 +24,14 @@
 //    is less than emergency_time (1 s) ahead -> EmergencyStop, else ReplanTraj.
 //  * EmergencyStop: the stop trajectory at the odometry position (once); when |v_odom| <
 //    stop_speed (0.1 m/s) -> GenNewTraj.
-//  * Retry backoff (ours): after a GenNewTraj whose three stages all failed, the next attempt
-//    waits retry_interval (0.1 s) x 2^(k - 1), at most max_retry_interval (1 s), where k counts
-//    the failed plans since the last success in any state (a failed ReplanTraj or safety replan
-//    before the stop counts too); a success or a new goal resets it. The robot holds its last (stop) trajectory meanwhile.
-//    EGO retries every tick; a search that proves the target unreachable can take a second,
-//    and retrying it at 100 Hz with an unchanged map only repeats that work.
+//  * Retry backoff (ours): after a plan whose three stages all failed (in any state), the next
+//    plan waits retry_interval (0.1 s) x 2^(k - 1), at most max_retry_interval (1 s), where k
+//    counts the failed plans since the last success; a success or a new goal resets it.
+//    Meanwhile the robot follows its current trajectory (in ReplanTraj) or holds its last (stop)
+//    one, and the safety check still runs every update: a hit closer than emergency_time while
+//    waiting stops the robot, as a failed safety replan does. EGO retries every tick; a search
+//    that proves the target unreachable can take a second, and retrying it at 100 Hz with an
+//    unchanged map only repeats that work.
 // A local target inside an obstacle is moved back along the guide line until the body fits.
 // Escape (ours): when a plan is refused with StartInCollision (the inflated map covers the body
 // at the robot's own position, e.g. a cell just seen beside it), the box the body covers there is
@@ -82,7 +84,7 @@ struct HENAV_API ReplannerParams {
   double stop_speed = 0.1;          // m/s: leave EmergencyStop below this odometry speed
   double plan_time_limit_ms = 0.0;  // per plan() call; 0 = no limit (deterministic; ours)
   double min_target_distance = 0.2; // m: closer local targets are not planned to (EGO)
-  double retry_interval = 0.1;      // s before retrying a failed GenNewTraj, doubled per failed plan (ours; 0 = every update)
+  double retry_interval = 0.1;      // s before retrying after a failed plan, doubled per failure (ours; 0 = every update)
   double max_retry_interval = 1.0;  // s, the cap of that backoff (ours)
   double goal_tolerance = 0.3;      // m, used when set_goal gets no tolerance (<= 0)
   std::uint64_t seed = 1;           // for the third fallback stage
@@ -110,7 +112,7 @@ struct ReplannerStats {
   int emergency_stops = 0;
   int safety_triggers = 0;
   int escapes = 0;           // plans from a start the inflated map covered (planned with that box cleared)
-  int deferred = 0;          // GenNewTraj updates skipped by the retry backoff
+  int deferred = 0;          // plans skipped by the retry backoff (GenNewTraj, ReplanTraj or safety)
 };
 
 class HENAV_API Replanner {

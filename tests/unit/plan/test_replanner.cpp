@@ -229,6 +229,60 @@ TEST(Replanner, BacksOffWhileNoPlanExists) {
   EXPECT_NE(bad.validate().message().find("retry_interval"), std::string::npos);
 }
 
+// Driving, then boxed in by walls far enough ahead that the hit is more than emergency_time
+// away: every replan fails. While the current trajectory is still safe the retries back off
+// (EGO retried in every update); the robot still stops before the wall.
+TEST(Replanner, BacksOffReplansWhileTheTrajectoryRunsOn) {
+  const Aabb region{V3(-1, -3, 0), V3(12, 3, 2.6)};
+  const auto empty = test::grid_from_world(test::box_world({}, region), region);
+  for (const double interval : {0.0, 0.1}) {
+    ReplannerParams params;
+    params.retry_interval = interval;
+    Replanner rp = fail_fast_replanner(params, V3(11, 0, 0.1));
+    State odom = resting_at(V3(0, 0, 0.1));
+    double t = 0.0;
+    for (; t < 1.0; t += 0.02) {
+      rp.update(t, odom, *empty);
+      odom = to_state(rp.setpoint(t + 0.02));
+    }
+    ASSERT_EQ(rp.state(), ReplanState::ExecTraj);
+    const double x = odom.p.x();
+    const sim::World boxed = test::box_world({{V3(x + 3.0, -3.5, 0.0), V3(x + 3.2, 3.5, 2.6)},
+                                               {V3(x - 1.0, -3.5, 0.0), V3(x - 0.8, 3.5, 2.6)}}, region);
+    const auto grid = test::grid_from_world(boxed, region);
+    const int failures_before = rp.stats().failures;
+    const RobotBody body;
+    bool collided = false;
+    double t_stop = -1.0;
+    int updates = 0, failed_by_stop = 0;
+    for (; t < 6.0 && (t_stop < 0.0 || interval > 0.0); t += 0.02, ++updates) {
+      const ReplanStep step = rp.update(t, odom, *grid);
+      if (step.state == ReplanState::EmergencyStop && t_stop < 0.0) {
+        t_stop = t;
+        failed_by_stop = rp.stats().failures - failures_before;
+      }
+      const Setpoint sp = rp.setpoint(t + 0.02);
+      collided = collided || boxed.collides(body, Pose::from_xyz_yaw(sp.p, sp.yaw));
+      odom = to_state(sp);
+    }
+    EXPECT_FALSE(collided);
+    EXPECT_GE(t_stop, 0.0) << "no emergency stop";
+    EXPECT_LT(odom.p.x(), x + 3.0 - body.footprint_radius());
+    const int failed = rp.stats().failures - failures_before;
+    EXPECT_GT(t_stop, 1.3);  // the hit comes within emergency_time about 0.5 s after the walls appear
+    if (interval == 0.0) {
+      EXPECT_GT(failed_by_stop, 20) << "EGO: every update (a ReplanTraj and a safety replan) until the stop";
+      EXPECT_EQ(rp.stats().deferred, 0);
+    } else {
+      EXPECT_LE(failed_by_stop, 4);  // at 1.0, 1.1, 1.3 (+ rounding)
+      // Over the 5 s: 0, 0.1, 0.3, 0.7, 1.5, 2.5, 3.5, 4.5 after the walls appear (+ rounding).
+      EXPECT_LE(failed, 10);
+      EXPECT_GE(failed, 4);
+      EXPECT_GT(rp.stats().deferred, updates / 2);
+    }
+  }
+}
+
 // A 1 m wall across y -1 .. 3: without a fence the robot drives round its end at y < -1 (cheap);
 // with the fence at y >= -1.2 that way is outside, so it flies over, and no trajectory it adopts
 // leaves the fence.
