@@ -157,11 +157,26 @@ class Training(unittest.TestCase):
 
     def test_script_form_runs(self):
         import subprocess
-        for script in ("train.py", "evaluate.py", "model_fixture.py"):
+        for script in ("train.py", "evaluate.py", "model_fixture.py", "support_precision.py"):
             r = subprocess.run([sys.executable, os.path.join(HERE, "lbscnet", script), "--help"],
                                capture_output=True, text=True, cwd=os.path.dirname(HERE))
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("usage", r.stdout)
+
+
+class SupportDistance(unittest.TestCase):
+    def test_chebyshev_cells_from_input_above_the_floor(self):
+        from lbscnet.support_precision import support_distance
+        occ = np.zeros((9, 9, 9), bool)
+        occ[4, 4, 5] = True   # a surface voxel
+        occ[0, 0, 0] = True   # below the floor (floor_layers = 2): supports nothing
+        d = support_distance(occ, floor_layers=2, max_cells=3)
+        self.assertEqual(d[4, 4, 6], 1)
+        self.assertEqual(d[5, 3, 4], 1)   # diagonal: Chebyshev
+        self.assertEqual(d[6, 4, 5], 2)
+        self.assertEqual(d[4, 7, 2], 3)
+        self.assertEqual(d[0, 0, 1], 4)   # farther than max_cells (the floor voxel is no support)
+        self.assertEqual(d[8, 8, 0], 4)
 
 
 if __name__ == "__main__":

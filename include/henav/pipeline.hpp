@@ -69,6 +69,11 @@ struct HENAV_API PipelineOptions {
   double control_rate_hz = 100.0;  // replanner update rate in threaded mode (EGO FSM: 100 Hz)
   // Network runs at most this often (0: on every sensor input). Ours.
   double network_rate_hz = 0.0;
+  // Predicted voxels farther than this many network cells (Chebyshev) from every voxel the
+  // network's input showed occupied above the floor are not put in the map; -1 puts every new
+  // voxel in (HE-Nav). Ours: the far ones are mostly wrong and block free space (docs/model.md,
+  // "Which predictions the map gets").
+  int prediction_support_cells = 1;
   // Sensor inputs waiting for the perception thread; beyond this the oldest is dropped (and
   // counted). Stepped mode drops the same way when the caller adds more between steps.
   std::size_t max_queued_inputs = 4;

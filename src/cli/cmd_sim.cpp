@@ -35,6 +35,7 @@ struct SimArgs {
   std::string svg_dir;
   double timeout_s = 0.0;  // 0: the TrialSpec default
   std::string weights;
+  int prediction_support = PipelineOptions{}.prediction_support_cells;
   bool geofence = false;
   bool quiet = false;
 };
@@ -135,6 +136,7 @@ void run_sim(const SimArgs& args) {
   for (const auto& s : args.sensings) spec.sensings.push_back(s == "truth" ? sim::Sensing::Truth : sim::Sensing::Camera);
   if (args.timeout_s > 0.0) spec.base.timeout_s = args.timeout_s;
   spec.base.weights_path = args.weights;
+  spec.base.prediction_support_cells = args.prediction_support;
   spec.base.geofence = args.geofence;
   spec.base.record_path = !args.svg_dir.empty();
   const sim::Shard shard = args.shard.empty() ? sim::Shard{} : sim::parse_shard(args.shard);
@@ -258,6 +260,9 @@ void add_sim_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--weights", args->weights, "Network weights for the henav method (.hnw; default: the shipped model, 'none': without)")
       ->check(CLI::ExistingFile | CLI::IsMember({std::string(kNoWeights)}));
+  cmd->add_option("--prediction-support", args->prediction_support,
+                  "henav method: keep predicted voxels within this many network cells of what the camera saw (-1: all; docs/model.md)")
+      ->check(CLI::Range(-1, 64));
   cmd->add_flag("--geofence", args->geofence, "Keep every plan inside the world's x-y bounds (docs/sim.md)");
   cmd->add_flag("--quiet,-q", args->quiet, "No progress output");
   cmd->callback([args] { run_sim(*args); });

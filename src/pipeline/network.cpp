@@ -20,7 +20,11 @@ constexpr double kPastSurface = 1e-4;  // m, as sim::SscDatasetOptions' scan poi
 
 class LbscnetPredictor final : public Predictor {
  public:
-  explicit LbscnetPredictor(ssc::Lbscnet net) : net_(std::move(net)) {}
+  LbscnetPredictor(ssc::Lbscnet net, int support_cells) : net_(std::move(net)), support_cells_(support_cells) {
+    // The first layer whose centres are at or above the floor (local z = 0).
+    const ssc::GridGeometry& g = net_.geometry();
+    while (floor_layer_ < g.dims[2] && g.centre(0, 0, floor_layer_)[2] < 0.0f) ++floor_layer_;
+  }
 
   std::vector<Eigen::Vector3d> predict(const std::vector<Eigen::Vector3d>& points, const Pose& body_to_world) override {
     // Robot-local frame: rotation about z by the body's yaw, origin at the body's (x, y, 0).
@@ -48,27 +52,36 @@ class LbscnetPredictor final : public Predictor {
     }
     net_.run_points(rows_.data(), points.size(), 4);
     // Only what the input did not already show: the map has the observed cells itself.
-    net_.occupied_centres(centres_, /*exclude_input_occupied=*/true);
+    net_.occupied_voxels(voxels_, /*exclude_input_occupied=*/true);
+    // Only near what the input showed above the floor (the floor supports nothing: next to it
+    // is where the robot drives). Far from every seen surface the shipped model's new voxels
+    // are mostly wrong (docs/model.md).
+    ssc::dilate_occupancy(net_.input_occupancy(), net_.geometry(), support_cells_, floor_layer_, support_);
     // Nothing below the floor (local z < 0, the network's floor class): the map has the floor
     // itself (LocalMapOptions::floor_height, not inflated), whereas predicted cells are inflated
     // like obstacles, and inflated floor cells reach the body of a robot standing on the floor
     // (every plan then fails with StartInCollision).
+    const ssc::GridGeometry& g = net_.geometry();
     std::vector<Eigen::Vector3d> out;
-    out.reserve(centres_.size());
-    for (const auto& c : centres_)
-      if (c[2] >= 0.0f) out.push_back(local_to_world.apply(Eigen::Vector3d(c[0], c[1], c[2])));
+    out.reserve(voxels_.size());
+    for (const ssc::PredictedVoxel& v : voxels_)
+      if (v.z >= floor_layer_ && support_[g.index(v.x, v.y, v.z)])
+        out.push_back(local_to_world.apply(Eigen::Vector3d(v.centre[0], v.centre[1], v.centre[2])));
     return out;
   }
 
  private:
   ssc::Lbscnet net_;
+  int support_cells_ = -1;
+  int floor_layer_ = 0;
   std::vector<float> rows_;
-  std::vector<std::array<float, 3>> centres_;
+  std::vector<ssc::PredictedVoxel> voxels_;
+  std::vector<std::uint8_t> support_;
 };
 
 }  // namespace
 
-PredictorChoice make_predictor(const std::string& weights_path) {
+PredictorChoice make_predictor(const std::string& weights_path, int support_cells) {
   PredictorChoice c;
   if (weights_path.empty() || weights_path == kNoWeights) {
     c.message = "no network: map and planner only";
@@ -79,7 +92,7 @@ PredictorChoice make_predictor(const std::string& weights_path) {
   opt.labels = true;
   ssc::Lbscnet net = ssc::Lbscnet::load(path, opt);  // throws for a bad file
   c.message = "network: " + net.config().name + " (" + path + ")";
-  c.predictor = std::make_unique<LbscnetPredictor>(std::move(net));
+  c.predictor = std::make_unique<LbscnetPredictor>(std::move(net), support_cells);
   return c;
 }
 

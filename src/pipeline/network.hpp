@@ -27,7 +27,8 @@ struct PredictorChoice {
 };
 
 // Empty path: no network ("no network: map and planner only"). Otherwise loads the LBSCNet
-// weights (throwing what ssc::Lbscnet::load throws for a missing or bad file).
-PredictorChoice make_predictor(const std::string& weights_path);
+// weights (throwing what ssc::Lbscnet::load throws for a missing or bad file); the predictor
+// returns new voxels within support_cells of the input's occupied voxels (-1: all).
+PredictorChoice make_predictor(const std::string& weights_path, int support_cells);
 
 }  // namespace henav::pipeline_detail

@@ -115,6 +115,7 @@ Status PipelineOptions::validate() const {
     return Status::failure("PipelineOptions.control_rate_hz must be finite and > 0");
   if (!(std::isfinite(network_rate_hz) && network_rate_hz >= 0.0))
     return Status::failure("PipelineOptions.network_rate_hz must be finite and >= 0");
+  if (prediction_support_cells < -1) return Status::failure("PipelineOptions.prediction_support_cells must be >= -1");
   if (max_queued_inputs < 1) return Status::failure("PipelineOptions.max_queued_inputs must be >= 1");
   if (timing_history < 1) return Status::failure("PipelineOptions.timing_history must be >= 1");
   return Status::ok();
@@ -195,7 +196,7 @@ Pipeline::Impl::Impl(PipelineOptions o) : opt(std::move(o)), local_map(opt.map) 
   std::unique_ptr<plan::LocalPlanner> planner;
   if (opt.planner_factory) planner = opt.planner_factory();
   replanner = std::make_unique<plan::Replanner>(rp, std::move(planner));
-  pipeline_detail::PredictorChoice pc = pipeline_detail::make_predictor(opt.weights_path);
+  pipeline_detail::PredictorChoice pc = pipeline_detail::make_predictor(opt.weights_path, opt.prediction_support_cells);
   predictor = std::move(pc.predictor);
   st.mode = opt.mode;
   st.network_active = predictor != nullptr;

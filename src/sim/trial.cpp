@@ -121,6 +121,7 @@ TrialResult run_trial(const TrialSpec& spec) {
   std::string notes;
   if (spec.method == Method::Henav) {
     po.weights_path = spec.weights_path.empty() ? kDefaultWeights : spec.weights_path;
+    po.prediction_support_cells = spec.prediction_support_cells;
     if (po.weights_path == kNoWeights) notes = "no network weights: ran without predictions";
   }
   po.max_queued_inputs = 4;

@@ -1,4 +1,5 @@
 // henav::ssc::Lbscnet: the public face of the graph in graph_lbscnet.cpp.
+#include <algorithm>
 #include <string>
 
 #include "graph_lbscnet_impl.hpp"
@@ -88,6 +89,49 @@ void Lbscnet::occupied_centres(std::vector<std::array<float, 3>>& out, bool excl
         const std::size_t i = g.index(x, y, z);
         if (lab[i] != 0 && !(exclude_input_occupied && in[i])) out.push_back(g.centre(x, y, z));
       }
+}
+
+void dilate_occupancy(const std::uint8_t* grid, const GridGeometry& g, int radius, int min_z,
+                      std::vector<std::uint8_t>& out) {
+  const std::size_t n = g.voxel_count();
+  if (radius < 0) {
+    out.assign(n, 1);
+    return;
+  }
+  out.assign(n, 0);
+  for (int x = 0; x < g.dims[0]; ++x)
+    for (int y = 0; y < g.dims[1]; ++y)
+      for (int z = std::max(min_z, 0); z < g.dims[2]; ++z)
+        out[g.index(x, y, z)] = grid[g.index(x, y, z)] != 0 ? 1 : 0;
+  // Separable: a 1-D running-window "any" along each axis in turn.
+  std::vector<std::uint8_t> line, hit;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int len = g.dims[axis];
+    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+    line.resize(static_cast<std::size_t>(len));
+    hit.resize(static_cast<std::size_t>(len));
+    for (int u = 0; u < g.dims[a1]; ++u)
+      for (int v = 0; v < g.dims[a2]; ++v) {
+        std::array<int, 3> c{};
+        c[a1] = u;
+        c[a2] = v;
+        for (int k = 0; k < len; ++k) {
+          c[axis] = k;
+          line[static_cast<std::size_t>(k)] = out[g.index(c[0], c[1], c[2])];
+        }
+        int count = 0;  // set voxels in [k - radius, k + radius]
+        for (int k = 0; k < std::min(radius, len); ++k) count += line[static_cast<std::size_t>(k)];
+        for (int k = 0; k < len; ++k) {
+          if (k + radius < len) count += line[static_cast<std::size_t>(k + radius)];
+          if (k - radius - 1 >= 0) count -= line[static_cast<std::size_t>(k - radius - 1)];
+          hit[static_cast<std::size_t>(k)] = count > 0 ? 1 : 0;
+        }
+        for (int k = 0; k < len; ++k) {
+          c[axis] = k;
+          out[g.index(c[0], c[1], c[2])] = hit[static_cast<std::size_t>(k)];
+        }
+      }
+  }
 }
 
 }  // namespace henav::ssc

@@ -16,6 +16,7 @@
 #include "henav/core/robot_body.hpp"
 #include "henav/core/status.hpp"
 #include "henav/export.hpp"
+#include "henav/pipeline.hpp"
 #include "henav/plan/energy.hpp"
 #include "henav/plan/status.hpp"
 #include "henav/sim/depth_camera.hpp"
@@ -48,6 +49,7 @@ struct HENAV_API TrialSpec {
   double tracking_noise_m = 0.0;    // stddev of seeded position noise added to each setpoint (0 = perfect)
   std::string weights_path;         // network weights for Method::Henav: empty = the shipped model
                                     // (PipelineOptions' "default"), "none" = without, or a .hnw path
+  int prediction_support_cells = PipelineOptions{}.prediction_support_cells;  // for Method::Henav (-1: all)
   bool record_path = true;          // keep TrialResult::path (for pictures)
   // Ends the trial (failed, not timed out) when the planner has failed this many calls and never
   // produced a trajectory: a method that cannot plan from the start would otherwise replan at

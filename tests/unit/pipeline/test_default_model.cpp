@@ -5,13 +5,16 @@
 // fixture (e.g. full scans of a whole held-apart split) to check instead.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "henav/core/error.hpp"
+#include "henav/map/local_map.hpp"
 #include "henav/pipeline.hpp"
 #include "henav/ssc/lbscnet.hpp"
 #include "henav/ssc/weights.hpp"
@@ -114,4 +117,53 @@ TEST(DefaultModel, LabelsEqualThePyTorchModelOnHeldApartFrames) {
     std::printf("[ parity ] %d thread(s): %llu frames, %zu voxels, %zu differ, agreement %.6f\n", threads,
                 static_cast<unsigned long long>(frames), total, differ, agreement);
   }
+}
+
+// PipelineOptions::prediction_support_cells: with 1, every predicted cell the map gets lies
+// within one network cell (0.1 m, plus the map's cell) of a scan point above the floor; with -1
+// (HE-Nav: every new voxel) the map gets more cells, most of them far from anything seen.
+TEST(DefaultModel, PredictionsStayNearWhatTheScanShowed) {
+  const ssc::WeightFile fx = ssc::WeightFile::open(std::string(HENAV_DEFAULT_MODEL_FIXTURE));
+  const std::vector<float> pts = fx.to_f32("frame0.points");
+  std::vector<Eigen::Vector3d> world, above_floor;  // robot at the origin, yaw 0: local = world
+  for (std::size_t i = 0; i + 3 < pts.size(); i += 4) {
+    world.emplace_back(pts[i], pts[i + 1], pts[i + 2]);
+    if (pts[i + 2] > 0.0f) above_floor.push_back(world.back());
+  }
+  ASSERT_FALSE(above_floor.empty());
+  std::size_t cells[2] = {0, 0};
+  double farthest[2] = {0.0, 0.0};
+  for (const int support : {-1, 1}) {
+    PipelineOptions o;
+    o.mode = PipelineMode::Stepped;
+    o.weights_path = kDefaultWeights;
+    o.prediction_support_cells = support;
+    Pipeline p(o);
+    plan::State odom;
+    odom.p = Eigen::Vector3d(0.0, 0.0, 0.1);
+    odom.yaw = 0.0;
+    p.set_odometry(odom, 0.0);
+    p.add_point_cloud(world, Eigen::Vector3d(0.0, 0.0, 0.3), 0.0);
+    p.step(0.0);
+    const int k = support < 0 ? 0 : 1;
+    p.inspect_map([&](const map::LocalMap& m) {
+      cells[k] = m.prediction_count();
+      m.for_each_known_cell(map::Predictions::Include, [&](const Eigen::Vector3i& idx, map::CellState s) {
+        if (s != map::CellState::Occupied || m.cell_state(idx, map::Predictions::Exclude) != map::CellState::Unknown)
+          return;  // observed, not predicted
+        const Eigen::Vector3d c = m.cell_centre(idx);
+        double nearest = 1e9;
+        for (const auto& q : above_floor) nearest = std::min(nearest, (q - c).cwiseAbs().maxCoeff());
+        farthest[k] = std::max(farthest[k], nearest);
+      });
+    });
+  }
+  EXPECT_GT(cells[1], 0u);
+  EXPECT_LT(cells[1], cells[0]);
+  // One network cell of support, the point anywhere in its 0.1 m voxel, the map cell's centre
+  // up to half a map cell off the voxel's centre.
+  EXPECT_LE(farthest[1], 0.1 + 0.1 + 0.5 * PipelineOptions{}.map.resolution + 1e-6);
+  EXPECT_GT(farthest[0], 0.5);
+  std::printf("[ support ] predicted cells: all %zu, support 1 %zu; farthest from a scan point %.2f / %.2f m\n",
+              cells[0], cells[1], farthest[0], farthest[1]);
 }

@@ -101,6 +101,7 @@ TEST(Pipeline, OptionsValidation) {
   bad([](PipelineOptions& b) { b.control_rate_hz = 0.0; }, "control_rate_hz");
   bad([](PipelineOptions& b) { b.control_rate_hz = std::nan(""); }, "control_rate_hz");
   bad([](PipelineOptions& b) { b.network_rate_hz = -1.0; }, "network_rate_hz");
+  bad([](PipelineOptions& b) { b.prediction_support_cells = -2; }, "prediction_support_cells");
   bad([](PipelineOptions& b) { b.max_queued_inputs = 0; }, "max_queued_inputs");
   bad([](PipelineOptions& b) { b.timing_history = 0; }, "timing_history");
   bad([](PipelineOptions& b) { b.map.resolution = -0.1; }, "map");

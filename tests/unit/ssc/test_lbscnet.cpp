@@ -195,6 +195,46 @@ TEST(Lbscnet, OccupiedCentresMatchLabels) {
   EXPECT_EQ(v[0].label, net.labels()[g.index(v[0].x, v[0].y, v[0].z)]);
 }
 
+// dilate_occupancy against a brute-force Chebyshev neighbourhood on seeded sparse grids of odd
+// sizes (windows clipped at every face), with the layers below min_z never counted as support.
+TEST(Lbscnet, DilateOccupancyIsTheChebyshevNeighbourhoodOfTheSupport) {
+  GridGeometry g;
+  g.dims = {7, 5, 9};
+  g.voxel_size = {0.1f, 0.1f, 0.1f};
+  std::uint32_t state = 12345u;
+  const auto next = [&state] { return state = state * 1664525u + 1013904223u; };
+  for (int trial = 0; trial < 6; ++trial) {
+    std::vector<std::uint8_t> grid(g.voxel_count(), 0);
+    for (auto& c : grid) c = (next() >> 24) < 8u ? 1 : 0;  // ~3 % set
+    const int radius = trial % 3, min_z = trial < 3 ? 0 : 2;
+    std::vector<std::uint8_t> out;
+    dilate_occupancy(grid.data(), g, radius, min_z, out);
+    ASSERT_EQ(out.size(), g.voxel_count());
+    std::size_t marked = 0;
+    for (int x = 0; x < g.dims[0]; ++x)
+      for (int y = 0; y < g.dims[1]; ++y)
+        for (int z = 0; z < g.dims[2]; ++z) {
+          bool near = false;
+          for (int i = x - radius; i <= x + radius; ++i)
+            for (int j = y - radius; j <= y + radius; ++j)
+              for (int k = std::max(z - radius, min_z); k <= z + radius; ++k)
+                near = near || (i >= 0 && i < g.dims[0] && j >= 0 && j < g.dims[1] && k < g.dims[2] &&
+                                grid[g.index(i, j, k)] != 0);
+          ASSERT_EQ(out[g.index(x, y, z)], near ? 1 : 0) << trial << ": " << x << " " << y << " " << z;
+          marked += near;
+        }
+    EXPECT_GT(marked, 0u);
+  }
+  std::vector<std::uint8_t> one(g.voxel_count(), 0), out;
+  one[g.index(3, 2, 4)] = 1;
+  dilate_occupancy(one.data(), g, 1, 0, out);
+  EXPECT_EQ(std::count(out.begin(), out.end(), 1), 27);
+  dilate_occupancy(one.data(), g, 1, 5, out);  // its layer is below min_z: supports nothing
+  EXPECT_EQ(std::count(out.begin(), out.end(), 1), 0);
+  dilate_occupancy(one.data(), g, -1, 0, out);
+  EXPECT_EQ(std::count(out.begin(), out.end(), 1), static_cast<long>(g.voxel_count()));
+}
+
 TEST(Lbscnet, PointAndVoxelEntryPoints) {
   Lbscnet net = Lbscnet::load(kData + "/robot_local_tiny/weights.hnw");
   const Fixture f = read_fixture("robot_local_tiny");
