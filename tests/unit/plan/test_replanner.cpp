@@ -70,6 +70,17 @@ State resting_at(const V3& p) {
   return s;
 }
 
+// Updates every 0.02 s from t = 0 with perfect tracking, starting at rest at the origin, until
+// t_end; returns the odometry then and sets *t to the first time not updated.
+State drive_from_origin(Replanner& rp, const map::OccupancyQuery& m, double t_end, double* t) {
+  State odom = resting_at(V3(0, 0, 0.1));
+  for (*t = 0.0; *t < t_end; *t += 0.02) {
+    rp.update(*t, odom, m);
+    odom = to_state(rp.setpoint(*t + 0.02));
+  }
+  return odom;
+}
+
 TEST(Replanner, ParamsAndBadInputs) {
   ReplannerParams p;
   EXPECT_TRUE(p.validate().is_ok());
@@ -163,12 +174,8 @@ TEST(Replanner, StopsWhenAWallAppearsAheadAndNoPlanExists) {
   const Aabb region{V3(-1, -3, 0), V3(10, 3, 2.6)};
   const auto empty = test::grid_from_world(test::box_world({}, region), region);
   Replanner rp = fail_fast_replanner({}, V3(8, 0, 0.1));
-  State odom = resting_at(V3(0, 0, 0.1));
   double t = 0.0;
-  for (; t < 1.0; t += 0.02) {
-    rp.update(t, odom, *empty);
-    odom = to_state(rp.setpoint(t + 0.02));
-  }
+  State odom = drive_from_origin(rp, *empty, 1.0, &t);
   ASSERT_EQ(rp.state(), ReplanState::ExecTraj);
   ASSERT_GT(odom.v.norm(), 0.3);
   // A floor-to-ceiling wall across the whole map 0.8 m ahead, and one behind: boxed in.
@@ -239,12 +246,8 @@ TEST(Replanner, BacksOffReplansWhileTheTrajectoryRunsOn) {
     ReplannerParams params;
     params.retry_interval = interval;
     Replanner rp = fail_fast_replanner(params, V3(11, 0, 0.1));
-    State odom = resting_at(V3(0, 0, 0.1));
     double t = 0.0;
-    for (; t < 1.0; t += 0.02) {
-      rp.update(t, odom, *empty);
-      odom = to_state(rp.setpoint(t + 0.02));
-    }
+    State odom = drive_from_origin(rp, *empty, 1.0, &t);
     ASSERT_EQ(rp.state(), ReplanState::ExecTraj);
     const double x = odom.p.x();
     const sim::World boxed = test::box_world({{V3(x + 3.0, -3.5, 0.0), V3(x + 3.2, 3.5, 2.6)},
