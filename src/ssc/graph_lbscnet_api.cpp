@@ -98,39 +98,34 @@ void dilate_occupancy(const std::uint8_t* grid, const GridGeometry& g, int radiu
     out.assign(n, 1);
     return;
   }
-  out.assign(n, 0);
-  for (int x = 0; x < g.dims[0]; ++x)
-    for (int y = 0; y < g.dims[1]; ++y)
-      for (int z = std::max(min_z, 0); z < g.dims[2]; ++z)
-        out[g.index(x, y, z)] = grid[g.index(x, y, z)] != 0 ? 1 : 0;
-  // Separable: a 1-D running-window "any" along each axis in turn.
-  std::vector<std::uint8_t> line, hit;
-  for (int axis = 0; axis < 3; ++axis) {
-    const int len = g.dims[axis];
-    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-    line.resize(static_cast<std::size_t>(len));
-    hit.resize(static_cast<std::size_t>(len));
-    for (int u = 0; u < g.dims[a1]; ++u)
-      for (int v = 0; v < g.dims[a2]; ++v) {
-        std::array<int, 3> c{};
-        c[a1] = u;
-        c[a2] = v;
-        for (int k = 0; k < len; ++k) {
-          c[axis] = k;
-          line[static_cast<std::size_t>(k)] = out[g.index(c[0], c[1], c[2])];
-        }
-        int count = 0;  // set voxels in [k - radius, k + radius]
-        for (int k = 0; k < std::min(radius, len); ++k) count += line[static_cast<std::size_t>(k)];
-        for (int k = 0; k < len; ++k) {
-          if (k + radius < len) count += line[static_cast<std::size_t>(k + radius)];
-          if (k - radius - 1 >= 0) count -= line[static_cast<std::size_t>(k - radius - 1)];
-          hit[static_cast<std::size_t>(k)] = count > 0 ? 1 : 0;
-        }
-        for (int k = 0; k < len; ++k) {
-          c[axis] = k;
-          out[g.index(c[0], c[1], c[2])] = hit[static_cast<std::size_t>(k)];
-        }
+  // Separable, in the [x][y][z] layout (z fastest): z within each (x, y) line, then y over whole
+  // z rows, then x over whole (y, z) planes; the last two are OR-ings of contiguous bytes.
+  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
+  const std::size_t row = static_cast<std::size_t>(nz), plane = static_cast<std::size_t>(ny) * row;
+  std::vector<std::uint8_t> a(n, 0);
+  for (std::size_t line = 0; line < static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny); ++line) {
+    const std::uint8_t* in = grid + line * row;
+    std::uint8_t* o = a.data() + line * row;
+    for (int z = std::max(min_z, 0); z < nz; ++z)
+      if (in[z] != 0)
+        for (int k = std::max(z - radius, 0); k <= std::min(z + radius, nz - 1); ++k) o[k] = 1;
+  }
+  std::vector<std::uint8_t> b(n, 0);
+  for (int x = 0; x < nx; ++x)
+    for (int y = 0; y < ny; ++y) {
+      std::uint8_t* o = b.data() + static_cast<std::size_t>(x) * plane + static_cast<std::size_t>(y) * row;
+      for (int j = std::max(y - radius, 0); j <= std::min(y + radius, ny - 1); ++j) {
+        const std::uint8_t* in = a.data() + static_cast<std::size_t>(x) * plane + static_cast<std::size_t>(j) * row;
+        for (std::size_t z = 0; z < row; ++z) o[z] |= in[z];
       }
+    }
+  out.assign(n, 0);
+  for (int x = 0; x < nx; ++x) {
+    std::uint8_t* o = out.data() + static_cast<std::size_t>(x) * plane;
+    for (int i = std::max(x - radius, 0); i <= std::min(x + radius, nx - 1); ++i) {
+      const std::uint8_t* in = b.data() + static_cast<std::size_t>(i) * plane;
+      for (std::size_t k = 0; k < plane; ++k) o[k] |= in[k];
+    }
   }
 }
 
