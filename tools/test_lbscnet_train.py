@@ -164,6 +164,37 @@ class Training(unittest.TestCase):
             self.assertIn("usage", r.stdout)
 
 
+class Distributed(unittest.TestCase):
+    def test_two_processes_train_one_split_and_rank_0_writes(self):
+        """Two CPU processes (gloo), started with the environment torchrun gives each rank."""
+        import socket
+        import subprocess
+        cfg = train.make_config("robot_local", 4)
+        with tempfile.TemporaryDirectory() as d:
+            write_tiny_dataset(d, cfg, frames=2)
+            out = os.path.join(d, "run")
+            with socket.socket() as s:
+                s.bind(("127.0.0.1", 0))
+                port = s.getsockname()[1]
+            procs = []
+            for rank in (0, 1):
+                env = dict(os.environ, MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE="2",
+                           RANK=str(rank), LOCAL_RANK=str(rank), OMP_NUM_THREADS="1")
+                procs.append(subprocess.Popen(
+                    [sys.executable, "-m", "lbscnet.train", "--data", d, "--out", out, "--epochs", "2", "--batch", "1",
+                     "--sem-base", "4", "--threads", "1", "--empty-offset", "0", "--device", "cpu"],
+                    cwd=HERE, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+            results = [p.communicate(timeout=600) for p in procs]
+            for p, (o, e) in zip(procs, results):
+                self.assertEqual(p.returncode, 0, e[-2000:])
+            self.assertIn("best validation completion IoU", results[0][0])
+            self.assertNotIn("best validation completion IoU", results[1][0])  # only rank 0 reports
+            with open(os.path.join(out, "log.jsonl")) as f:
+                self.assertEqual([json.loads(line)["epoch"] for line in f], [1, 2])  # one writer
+            self.assertEqual(torch.load(os.path.join(out, "last.pt"), weights_only=False)["world_size"], 2)
+            self.assertTrue(os.path.exists(os.path.join(out, "best.hnw")))
+
+
 class SupportDistance(unittest.TestCase):
     def test_chebyshev_cells_from_input_above_the_floor(self):
         from lbscnet.support_precision import support_distance

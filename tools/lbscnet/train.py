@@ -3,7 +3,12 @@ with the paper's losses and schedule (lbscnet-spec.md §4), and exports the best
 (by validation completion IoU) to the henav weight file.
 
     cd tools && /usr/bin/python3 -m lbscnet.train --data DATA --config robot_local --out RUN_DIR \
-        [--epochs 80] [--batch 2] [--sem-base 16] [--threads 2] [--resume] [--limit-train N]
+        [--epochs 80] [--batch 2] [--sem-base 16] [--threads 2] [--resume] [--limit-train N] [--device auto]
+
+Several processes (GPUs, or CPU processes with gloo): `torchrun --nproc_per_node=N -m lbscnet.train ...`
+(from tools/). Each process trains on its share of the training split (DistributedSampler) with
+DistributedDataParallel averaging the gradients, so --batch is per process; rank 0 validates,
+logs and writes the checkpoints. Backend nccl on CUDA, gloo on CPU.
 
 RUN_DIR/last.pt (resumable: model, optimiser, schedule, epoch, best), RUN_DIR/best.pt,
 RUN_DIR/best.hnw (what the C++ engine loads), RUN_DIR/log.jsonl (one line per epoch).
@@ -117,18 +122,33 @@ def losses(model, batch, w_sc, w_ss):
     return sum(total.values()), {k: float(v) for k, v in total.items()}
 
 
+class TrainingLoss(torch.nn.Module):
+    """losses() as a module: under DistributedDataParallel every parameter, the side heads
+    included, is then used inside the wrapped forward."""
+
+    def __init__(self, net, w_sc, w_ss):
+        super().__init__()
+        self.net = net
+        self.register_buffer("w_sc", w_sc)
+        self.register_buffer("w_ss", w_ss)
+
+    def forward(self, batch):
+        return losses(self.net, batch, self.w_sc, self.w_ss)
+
+
 # Empty-logit offsets tried by the decision calibration (see apply_empty_offset).
 EMPTY_OFFSETS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
 
 
-def evaluate(model, loader, num_classes, offsets=(0.0,)):
+def evaluate(model, loader, num_classes, offsets=(0.0,), device="cpu"):
     """Validation metrics of argmax(logits - offset * [class == empty]) for each offset.
     Returns {offset: scores}; offset 0 is the plain argmax."""
     model.eval()
     ms = {d: ssc_metrics.CompletionMetrics(num_classes) for d in offsets}
     with torch.no_grad():
         for batch in loader:
-            logits = model(batch["points"], batch["occupancy"])["pred_semantic_1_1"]
+            logits = model([p.to(device) for p in batch["points"]],
+                           batch["occupancy"].to(device))["pred_semantic_1_1"].cpu()
             gt = batch["labels"][1].numpy()
             for d, m in ms.items():
                 shifted = logits.clone()
@@ -156,6 +176,26 @@ def progress(epoch, i, n, loss, t0, stream=sys.stderr):
     stream.write(f"\repoch {epoch} [{'#' * done}{'.' * (width - done)}] {i}/{n} loss {loss:.3f} "
                  f"{rate:.1f} s/it eta {rate * (n - i):.0f} s ")
     stream.flush()
+
+
+def to_device(batch, device):
+    return {"points": [p.to(device) for p in batch["points"]],
+            "point_labels": [p.to(device) for p in batch["point_labels"]],
+            "occupancy": batch["occupancy"].to(device),
+            "labels": {k: v.to(device) for k, v in batch["labels"].items()}, "name": batch["name"]}
+
+
+def setup_distributed(device_arg):
+    """(rank, world size, device); initialises the process group when torchrun started us."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank, local = int(os.environ.get("RANK", "0")), int(os.environ.get("LOCAL_RANK", "0"))
+    cuda = device_arg == "cuda" or (device_arg == "auto" and torch.cuda.is_available())
+    device = torch.device(f"cuda:{local}" if cuda else "cpu")
+    if cuda:
+        torch.cuda.set_device(device)
+    if world > 1:
+        torch.distributed.init_process_group("nccl" if cuda else "gloo")
+    return rank, world, device
 
 
 def git_commit():
@@ -205,7 +245,10 @@ def main(argv=None):
                          "(0: the plain argmax). The exported weights carry it (outc bias)")
     ap.add_argument("--limit-val", type=int, default=0, help="validate on every k-th frame so that N frames remain")
     ap.add_argument("--f16", action="store_true", help="export float16 weights (half the file)")
+    ap.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto",
+                    help="auto: CUDA when available (under torchrun: the process's LOCAL_RANK GPU)")
     a = ap.parse_args(argv)
+    rank, world, device = setup_distributed(a.device)
     offsets = EMPTY_OFFSETS if a.empty_offset == "auto" else (float(a.empty_offset),)
 
     torch.set_num_threads(a.threads)
@@ -221,37 +264,53 @@ def main(argv=None):
     counts = voxel_counts(train_set, cfg.num_classes, a.weight_sample)
     w_sc = torch.tensor(1.0 / np.log(counts + 0.001 + 1.0), dtype=torch.float32)  # +1: a class with 0 voxels
     w_ss = w_sc[1:].clone()
-    loader = torch.utils.data.DataLoader(train_set, batch_size=a.batch, shuffle=True, collate_fn=collate,
-                                         generator=torch.Generator().manual_seed(a.seed))
+    w_sc, w_ss = w_sc.to(device), w_ss.to(device)
+    sampler = (torch.utils.data.distributed.DistributedSampler(train_set, num_replicas=world, rank=rank,
+                                                               shuffle=True, seed=a.seed) if world > 1 else None)
+    loader = torch.utils.data.DataLoader(train_set, batch_size=a.batch, shuffle=sampler is None, sampler=sampler,
+                                         collate_fn=collate, generator=torch.Generator().manual_seed(a.seed))
     val_loader = torch.utils.data.DataLoader(val_set, batch_size=a.batch, collate_fn=collate)
 
-    model = LBSCNet(cfg, with_heads=True)
-    opt = torch.optim.Adam(model.parameters(), lr=a.lr, betas=(0.9, 0.999), eps=1e-8)
+    net = LBSCNet(cfg, with_heads=True).to(device)
+    model = TrainingLoss(net, w_sc, w_ss)
+    if world > 1:
+        # find_unused_parameters: the SGFE scale_selection layers exist in the checkpoint but take
+        # no part in the graph (lbscnet-spec.md), so they never get a gradient.
+        model = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[device.index] if device.type == "cuda" else None, find_unused_parameters=True)
+    opt = torch.optim.Adam(net.parameters(), lr=a.lr, betas=(0.9, 0.999), eps=1e-8)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda e: 0.98 ** e)
     start, best = 1, -1.0
     last = os.path.join(a.out, "last.pt")
     if a.resume and os.path.exists(last):
-        ck = torch.load(last, weights_only=False)
-        model.load_state_dict(ck["model"])
+        ck = torch.load(last, weights_only=False, map_location=device)
+        net.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         start, best = ck["epoch"] + 1, ck["best"]
-        torch.set_rng_state(ck["rng"])
-        print(f"resumed after epoch {ck['epoch']} (best completion IoU {best:.4f})", file=sys.stderr)
+        torch.set_rng_state(ck["rng"].cpu())
+        if rank == 0:
+            print(f"resumed after epoch {ck['epoch']} (best completion IoU {best:.4f})", file=sys.stderr)
     command = " ".join([os.path.basename(sys.executable), "-m", "lbscnet.train"] + (argv or sys.argv[1:]))
     for epoch in range(start, a.epochs + 1):
         model.train()
+        if sampler is not None:
+            sampler.set_epoch(epoch)
         t0, run = time.time(), 0.0
         for i, batch in enumerate(loader, start=1):
-            loss, parts = losses(model, batch, w_sc, w_ss)
+            loss, parts = model(to_device(batch, device))
             opt.zero_grad()
             loss.backward()
             opt.step()
             run = loss.item() if i == 1 else 0.9 * run + 0.1 * loss.item()
-            progress(epoch, i, len(loader), run, t0)
+            if rank == 0:
+                progress(epoch, i, len(loader), run, t0)
         sched.step()
+        if rank != 0:  # rank 0 validates and writes; the others wait for it
+            torch.distributed.barrier()
+            continue
         sys.stderr.write("\n")
-        all_scores = evaluate(model, val_loader, cfg.num_classes, offsets)
+        all_scores = evaluate(net, val_loader, cfg.num_classes, offsets, device)
         offset = max(all_scores, key=lambda d: all_scores[d]["completion_iou"])
         scores, plain = all_scores[offset], all_scores[min(all_scores)]
         record = {"epoch": epoch, "loss": run, "lr": opt.param_groups[0]["lr"], "seconds": time.time() - t0,
@@ -266,7 +325,7 @@ def main(argv=None):
         improved = scores["completion_iou"] > best
         if improved:
             best = scores["completion_iou"]
-            torch.save({"model": model.state_dict(), "epoch": epoch, "scores": scores, "config": cfg.name,
+            torch.save({"model": net.state_dict(), "epoch": epoch, "scores": scores, "config": cfg.name,
                         "empty_offset": offset, "sem_base": cfg.sem_base},
                        os.path.join(a.out, "best.pt"))
             provenance = json.dumps({"command": command, "commit": git_commit(), "epoch": epoch,
@@ -275,12 +334,17 @@ def main(argv=None):
                                      "val_precision": scores["precision"], "val_recall": scores["recall"],
                                      "val_argmax_completion_iou": plain["completion_iou"],
                                      "empty_logit_offset": offset, "sem_base": cfg.sem_base, "seed": a.seed})
-            export_model(apply_empty_offset(model, offset).eval(), os.path.join(a.out, "best.hnw"), provenance,
+            export_model(apply_empty_offset(net, offset).cpu().eval(), os.path.join(a.out, "best.hnw"), provenance,
                          f16=a.f16)
             model.train()
-        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                    "epoch": epoch, "best": best, "rng": torch.get_rng_state()}, last)
-    print(f"best validation completion IoU {best:.4f}; weights {os.path.join(a.out, 'best.hnw')}")
+        torch.save({"model": net.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                    "epoch": epoch, "best": best, "rng": torch.get_rng_state(), "world_size": world}, last)
+        if world > 1:
+            torch.distributed.barrier()
+    if rank == 0:
+        print(f"best validation completion IoU {best:.4f}; weights {os.path.join(a.out, 'best.hnw')}")
+    if world > 1:
+        torch.distributed.destroy_process_group()
     return 0
 
 
