@@ -596,7 +596,32 @@ struct HybridAStar::Impl {
   bool prim_free(const Prim& prim, Mode child_mode, const Eigen::Vector3d& end_p) {
     for (int i = 0; i < prim.count; ++i)
       if (!segment_free(prim.seg[i])) return false;
-    return child_mode != Mode::Ground || point_free(end_p);
+    if (child_mode != Mode::Ground) return true;
+    const bool landing = prim.seg[prim.count - 1].mode == Mode::Aerial;
+    return point_free(end_p) && (!landing || touchdown_seen(end_p));
+  }
+
+  // A landing within unknown_near_radius of the start needs its touchdown seen: no Unknown cell
+  // in the box the driving body covers there. A forward camera never sees the floor just below
+  // the robot, and the unknown-free fallback once descended onto an obstacle there (corridor
+  // seed 87). Farther touchdowns lie ahead, where the camera looks before the robot arrives.
+  bool touchdown_seen(const Eigen::Vector3d& p) const {
+    if (!params.landing_needs_seen_floor || params.unknown_near_radius <= 0.0 ||
+        (p - start_p).head<2>().cwiseAbs().maxCoeff() > params.unknown_near_radius)
+      return true;
+    const int z0 = static_cast<int>(std::floor(params.floor_height / map_res + 1e-9));
+    const int z1 = static_cast<int>(std::floor((ground_z + body_reach.z()) / map_res - 1e-9));
+    const int x0 = static_cast<int>(std::floor((p.x() - body_reach.x()) / map_res));
+    const int x1 = static_cast<int>(std::floor((p.x() + body_reach.x()) / map_res));
+    const int y0 = static_cast<int>(std::floor((p.y() - body_reach.y()) / map_res));
+    const int y1 = static_cast<int>(std::floor((p.y() + body_reach.y()) / map_res));
+    for (int z = z0; z <= z1; ++z)
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+          const Eigen::Vector3d c((x + 0.5) * map_res, (y + 0.5) * map_res, (z + 0.5) * map_res);
+          if (map->state(c, params.predictions) == map::CellState::Unknown) return false;
+        }
+    return true;
   }
 
   // Collision-checks an unverified node's primitive (once); false when it collides.

@@ -129,6 +129,10 @@ struct HybridAStarParams {
   // what lies above or beside the robot, and climbs into that space hit rings it never saw.
   // When no path exists so, the search runs once more with unknown free (EGO). 0 = off. (ours)
   double unknown_near_radius = 1.5;  // m
+  // Landings whose touchdown lies within unknown_near_radius of the start need the driving
+  // body's box there seen (no Unknown cell), in the unknown-free fallback too: the camera never
+  // sees the floor right below the robot. (ours)
+  bool landing_needs_seen_floor = true;
   map::Predictions predictions = map::Predictions::Include;
   // Inflation of the map in whole cells (HE: 0.08 m -> 1 cell = 0.1 m). Must not exceed the map's
   // real inflation; the body check uses it to space its queries (0 = query every cell, slowest).

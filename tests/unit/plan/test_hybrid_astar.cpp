@@ -662,6 +662,37 @@ TEST(HybridAStar, TakeOffsClimbThroughSeenSpaceNearTheStart) {
   EXPECT_TRUE(rb.stats.unknown_near_fallback);
 }
 
+// Hovering 0.8 m up with the floor below and 1.2 m ahead unseen (a forward camera never sees
+// what lies under the robot), the goal in that patch: the default search touches down only
+// where the driving body's box is seen (then drives back); without the rule the body's box at
+// touchdown reaches into the unseen patch.
+TEST(HybridAStar, LandsNearTheStartOnlyOnSeenFloor) {
+  const Scene sc = make_scene({}, kRegion);
+  sc.grid->fill_box(V3(-1.0, -3.0, 0.0), V3(1.2, 3.0, 0.4), map::CellState::Unknown);
+  sc.grid->finalize();
+  PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, 0.9), V3(0.8, 0, kGround));
+  p.start.mode = Mode::Aerial;
+  const auto touchdown = [](const SearchResult& r) {
+    for (const PathSample& s : r.sample(0.02))
+      if (s.mode == Mode::Ground) return s.p;
+    return V3(V3::Constant(std::nan("")));
+  };
+  HybridAStarParams blind_params;
+  blind_params.landing_needs_seen_floor = false;
+  HybridAStar blind(blind_params);
+  const SearchResult rb = blind.search(p);
+  ASSERT_EQ(rb.status, PlanStatus::Success) << rb.message;
+  const V3 tb = touchdown(rb);
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  const V3 t = touchdown(r);
+  const double reach = detail::body_reach(RobotBody{}, planner.params().body_margin).x();
+  EXPECT_LT(tb.x() - reach, 1.2) << "the premise: without the rule it lands on unseen floor";
+  EXPECT_GE(t.x() - reach, 1.2 - 0.1) << "its body box meets no unseen cell (one cell of rounding)";
+  expect_valid_path(r, sc.world, p, planner.params());
+}
+
 TEST(HybridAStar, TabvCompatStillFindsAPath) {
   const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
   const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
