@@ -56,7 +56,8 @@ class LbscnetPredictor final : public Predictor {
     // Only near what the input showed above the floor (the floor supports nothing: next to it
     // is where the robot drives). Far from every seen surface the shipped model's new voxels
     // are mostly wrong (docs/model.md).
-    ssc::dilate_occupancy(net_.input_occupancy(), net_.geometry(), support_cells_, floor_layer_, support_);
+    const bool all = support_cells_ < 0;
+    if (!all) ssc::dilate_occupancy(net_.input_occupancy(), net_.geometry(), support_cells_, floor_layer_, support_, scratch_);
     // Nothing below the floor (local z < 0, the network's floor class): the map has the floor
     // itself (LocalMapOptions::floor_height, not inflated), whereas predicted cells are inflated
     // like obstacles, and inflated floor cells reach the body of a robot standing on the floor
@@ -65,7 +66,7 @@ class LbscnetPredictor final : public Predictor {
     std::vector<Eigen::Vector3d> out;
     out.reserve(voxels_.size());
     for (const ssc::PredictedVoxel& v : voxels_)
-      if (v.z >= floor_layer_ && support_[g.index(v.x, v.y, v.z)])
+      if (v.z >= floor_layer_ && (all || support_[g.index(v.x, v.y, v.z)]))
         out.push_back(local_to_world.apply(Eigen::Vector3d(v.centre[0], v.centre[1], v.centre[2])));
     return out;
   }
@@ -76,7 +77,7 @@ class LbscnetPredictor final : public Predictor {
   int floor_layer_ = 0;
   std::vector<float> rows_;
   std::vector<ssc::PredictedVoxel> voxels_;
-  std::vector<std::uint8_t> support_;
+  std::vector<std::uint8_t> support_, scratch_;
 };
 
 }  // namespace

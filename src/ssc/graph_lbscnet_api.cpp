@@ -92,38 +92,39 @@ void Lbscnet::occupied_centres(std::vector<std::array<float, 3>>& out, bool excl
 }
 
 void dilate_occupancy(const std::uint8_t* grid, const GridGeometry& g, int radius, int min_z,
-                      std::vector<std::uint8_t>& out) {
+                      std::vector<std::uint8_t>& out, std::vector<std::uint8_t>& scratch) {
   const std::size_t n = g.voxel_count();
   if (radius < 0) {
     out.assign(n, 1);
     return;
   }
-  // Separable, in the [x][y][z] layout (z fastest): z within each (x, y) line, then y over whole
-  // z rows, then x over whole (y, z) planes; the last two are OR-ings of contiguous bytes.
+  // Separable, in the [x][y][z] layout (z fastest): z within each (x, y) line (into out), then y
+  // over whole z rows (into scratch), then x over whole (y, z) planes (into out); the last two are
+  // OR-ings of contiguous bytes.
   const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
   const std::size_t row = static_cast<std::size_t>(nz), plane = static_cast<std::size_t>(ny) * row;
-  std::vector<std::uint8_t> a(n, 0);
+  out.assign(n, 0);
   for (std::size_t line = 0; line < static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny); ++line) {
     const std::uint8_t* in = grid + line * row;
-    std::uint8_t* o = a.data() + line * row;
+    std::uint8_t* o = out.data() + line * row;
     for (int z = std::max(min_z, 0); z < nz; ++z)
       if (in[z] != 0)
         for (int k = std::max(z - radius, 0); k <= std::min(z + radius, nz - 1); ++k) o[k] = 1;
   }
-  std::vector<std::uint8_t> b(n, 0);
+  scratch.assign(n, 0);
   for (int x = 0; x < nx; ++x)
     for (int y = 0; y < ny; ++y) {
-      std::uint8_t* o = b.data() + static_cast<std::size_t>(x) * plane + static_cast<std::size_t>(y) * row;
+      std::uint8_t* o = scratch.data() + static_cast<std::size_t>(x) * plane + static_cast<std::size_t>(y) * row;
       for (int j = std::max(y - radius, 0); j <= std::min(y + radius, ny - 1); ++j) {
-        const std::uint8_t* in = a.data() + static_cast<std::size_t>(x) * plane + static_cast<std::size_t>(j) * row;
+        const std::uint8_t* in = out.data() + static_cast<std::size_t>(x) * plane + static_cast<std::size_t>(j) * row;
         for (std::size_t z = 0; z < row; ++z) o[z] |= in[z];
       }
     }
-  out.assign(n, 0);
+  std::fill(out.begin(), out.end(), std::uint8_t{0});
   for (int x = 0; x < nx; ++x) {
     std::uint8_t* o = out.data() + static_cast<std::size_t>(x) * plane;
     for (int i = std::max(x - radius, 0); i <= std::min(x + radius, nx - 1); ++i) {
-      const std::uint8_t* in = b.data() + static_cast<std::size_t>(i) * plane;
+      const std::uint8_t* in = scratch.data() + static_cast<std::size_t>(i) * plane;
       for (std::size_t k = 0; k < plane; ++k) o[k] |= in[k];
     }
   }

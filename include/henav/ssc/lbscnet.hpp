@@ -128,10 +128,11 @@ struct PredictedVoxel {
 
 // Voxels within `radius` cells (Chebyshev, in x, y and z) of a non-zero voxel of `grid` whose z
 // index is >= min_z (layers below it never count as support): `out[i]` = 1, else 0; `grid` and
-// `out` are [x][y][z] as GridGeometry::index. radius < 0 marks every voxel. The Pipeline keeps
-// only predictions near what the input showed (PipelineOptions::prediction_support_cells).
+// `out` are [x][y][z] as GridGeometry::index. radius < 0 marks every voxel. `scratch` is working
+// memory: pass the same vector every frame and nothing is allocated after the first. The Pipeline
+// keeps only predictions near what the input showed (PipelineOptions::prediction_support_cells).
 HENAV_API void dilate_occupancy(const std::uint8_t* grid, const GridGeometry& geometry, int radius, int min_z,
-                                std::vector<std::uint8_t>& out);
+                                std::vector<std::uint8_t>& out, std::vector<std::uint8_t>& scratch);
 
 // A parity stage of the last run (keep_stages): dense stages as [C, D, H, W] in PyTorch's
 // order (row-major, D = z, H = y, W = x; 2-D maps have D = 1); sparse stages as [rows, C]

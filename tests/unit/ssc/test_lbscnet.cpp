@@ -207,8 +207,8 @@ TEST(Lbscnet, DilateOccupancyIsTheChebyshevNeighbourhoodOfTheSupport) {
     std::vector<std::uint8_t> grid(g.voxel_count(), 0);
     for (auto& c : grid) c = (next() >> 24) < 8u ? 1 : 0;  // ~3 % set
     const int radius = trial % 3, min_z = trial < 3 ? 0 : 2;
-    std::vector<std::uint8_t> out;
-    dilate_occupancy(grid.data(), g, radius, min_z, out);
+    std::vector<std::uint8_t> out, scratch;
+    dilate_occupancy(grid.data(), g, radius, min_z, out, scratch);
     ASSERT_EQ(out.size(), g.voxel_count());
     std::size_t marked = 0;
     for (int x = 0; x < g.dims[0]; ++x)
@@ -225,13 +225,13 @@ TEST(Lbscnet, DilateOccupancyIsTheChebyshevNeighbourhoodOfTheSupport) {
         }
     EXPECT_GT(marked, 0u);
   }
-  std::vector<std::uint8_t> one(g.voxel_count(), 0), out;
+  std::vector<std::uint8_t> one(g.voxel_count(), 0), out, scratch;
   one[g.index(3, 2, 4)] = 1;
-  dilate_occupancy(one.data(), g, 1, 0, out);
+  dilate_occupancy(one.data(), g, 1, 0, out, scratch);
   EXPECT_EQ(std::count(out.begin(), out.end(), 1), 27);
-  dilate_occupancy(one.data(), g, 1, 5, out);  // its layer is below min_z: supports nothing
+  dilate_occupancy(one.data(), g, 1, 5, out, scratch);  // its layer is below min_z: supports nothing
   EXPECT_EQ(std::count(out.begin(), out.end(), 1), 0);
-  dilate_occupancy(one.data(), g, -1, 0, out);
+  dilate_occupancy(one.data(), g, -1, 0, out, scratch);
   EXPECT_EQ(std::count(out.begin(), out.end(), 1), static_cast<long>(g.voxel_count()));
 }
 
