@@ -8,7 +8,9 @@ with the paper's losses and schedule (lbscnet-spec.md §4), and exports the best
 Several processes (GPUs, or CPU processes with gloo): `torchrun --nproc_per_node=N -m lbscnet.train ...`
 (from tools/). Each process trains on its share of the training split (DistributedSampler) with
 DistributedDataParallel averaging the gradients, so --batch is per process; rank 0 validates,
-logs and writes the checkpoints. Backend nccl on CUDA, gloo on CPU.
+logs and writes the checkpoints. Backend nccl on CUDA, gloo on CPU. Debian 12's torchrun fails
+in its own argument handling; there, start each rank with the environment torchrun would set
+(docs/dataset.md, "Devices and processes").
 
 RUN_DIR/last.pt (resumable: model, optimiser, schedule, epoch, best), RUN_DIR/best.pt,
 RUN_DIR/best.hnw (what the C++ engine loads), RUN_DIR/log.jsonl (one line per epoch).
@@ -147,8 +149,8 @@ def evaluate(model, loader, num_classes, offsets=(0.0,), device="cpu"):
     ms = {d: ssc_metrics.CompletionMetrics(num_classes) for d in offsets}
     with torch.no_grad():
         for batch in loader:
-            logits = model([p.to(device) for p in batch["points"]],
-                           batch["occupancy"].to(device))["pred_semantic_1_1"].cpu()
+            on = to_device(batch, device)
+            logits = model(on["points"], on["occupancy"])["pred_semantic_1_1"].cpu()
             gt = batch["labels"][1].numpy()
             for d, m in ms.items():
                 shifted = logits.clone()
