@@ -293,18 +293,37 @@ TEST(Pipeline, SteppedModeReachesAGoalInASeededRoomWithTheDepthCamera) {
   for (std::size_t i = 0; i < again.path.size(); ++i) ASSERT_EQ(again.path[i], r.path[i]) << i;
 }
 
-// A clock that runs at `rate` times real time, so a loaded machine still keeps up.
-struct ScaledClock {
-  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
-  double rate = 0.25;  // a quarter of real time: a loaded 2-core machine (ctest -j2) still keeps up
-  double operator()() const {
-    return rate * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+// The threaded test's clock: a quarter of real time, but it never runs past the moment the
+// camera's next frame is due. On a loaded machine the camera thread cannot render 30 frames per
+// simulated second; then simulated time waits for it instead of the robot driving on with a
+// slower camera (below about 8 Hz the planner can meet walls it has not seen: docs/pipeline.md).
+class CameraPacedClock {
+ public:
+  double operator()() {
+    std::lock_guard<std::mutex> lk(m_);
+    const double raw = rate_ * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() - held_;
+    if (raw > frame_due_) held_ += raw - frame_due_;
+    last_ = std::max(last_, std::min(raw, frame_due_));
+    return last_;
   }
+  // The camera rendered the frame due at the current frame_due; the next is due `period` later.
+  void frame_rendered(double period) {
+    std::lock_guard<std::mutex> lk(m_);
+    frame_due_ += period;
+  }
+
+ private:
+  static constexpr double rate_ = 0.25;
+  std::mutex m_;
+  std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
+  double held_ = 0.0;       // simulated seconds spent waiting for the camera
+  double frame_due_ = 0.0;  // when the next frame is due
+  double last_ = 0.0;
 };
 
 TEST(Pipeline, ThreadedModeReachesTheGoalInScaledRealTime) {
   const Scene s = room_scene();
-  auto clock = std::make_shared<ScaledClock>();
+  auto clock = std::make_shared<CameraPacedClock>();
   PipelineOptions o;
   o.clock = [clock] { return (*clock)(); };
   Pipeline p(o);
@@ -330,7 +349,8 @@ TEST(Pipeline, ThreadedModeReachesTheGoalInScaledRealTime) {
         }
         cam.render(s.world, body, frame);
         p.add_depth_image(frame.depth, cam.options().intrinsics, frame.camera_to_world, t);
-        next = t + 1.0 / 30.0;
+        next += 1.0 / 30.0;
+        clock->frame_rendered(1.0 / 30.0);
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
