@@ -34,6 +34,7 @@ struct SimArgs {
   std::string out;
   std::string svg_dir;
   double timeout_s = 0.0;  // 0: the TrialSpec default
+  double camera_rate_hz = sim::TrialSpec{}.camera_rate_hz;
   std::string weights;
   int prediction_support = PipelineOptions{}.prediction_support_cells;
   bool geofence = false;
@@ -135,6 +136,7 @@ void run_sim(const SimArgs& args) {
   spec.sensings.clear();
   for (const auto& s : args.sensings) spec.sensings.push_back(s == "truth" ? sim::Sensing::Truth : sim::Sensing::Camera);
   if (args.timeout_s > 0.0) spec.base.timeout_s = args.timeout_s;
+  spec.base.camera_rate_hz = args.camera_rate_hz;
   spec.base.weights_path = args.weights;
   spec.base.prediction_support_cells = args.prediction_support;
   spec.base.geofence = args.geofence;
@@ -258,6 +260,9 @@ void add_sim_command(CLI::App& app) {
   cmd->add_option("--svg", args->svg_dir, "Write a picture per trial and summary.svg into this directory");
   cmd->add_option("--timeout", args->timeout_s, "Trial timeout in simulated seconds (default 60)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--camera-rate", args->camera_rate_hz, "Depth frames per simulated second (camera sensing; at most the 100 Hz control rate)")
+      ->check(CLI::Range(0.1, 100.0))
+      ->capture_default_str();
   cmd->add_option("--weights", args->weights, "Network weights for the henav method (.hnw; default: the shipped model, 'none': without)")
       ->check(CLI::ExistingFile | CLI::IsMember({std::string(kNoWeights)}));
   cmd->add_option("--prediction-support", args->prediction_support,

@@ -296,7 +296,7 @@ TEST(Pipeline, SteppedModeReachesAGoalInASeededRoomWithTheDepthCamera) {
 // The threaded test's clock: a quarter of real time, but it never runs past the moment the
 // camera's next frame is due. On a loaded machine the camera thread cannot render 30 frames per
 // simulated second; then simulated time waits for it instead of the robot driving on with a
-// slower camera (below about 8 Hz the planner can meet walls it has not seen: docs/pipeline.md).
+// slower camera, which lets the planner meet walls it has not seen (docs/sim.md, "Camera rate").
 class CameraPacedClock {
  public:
   double operator()() {
