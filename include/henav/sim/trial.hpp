@@ -58,7 +58,8 @@ struct HENAV_API TrialSpec {
   // Plans stay inside the world's x-y bounds (ReplannerParams::geofence), as the original
   // planners stayed inside their fixed map; without it the robot can leave a corridor by its
   // open end and fly round the outside of its side walls. Not applied to a world whose bounds
-  // are empty. Off by default: with it the corridor's searches get much slower (docs/sim.md).
+  // are empty. Off by default: with it the robot flies almost all of the corridor (88 % success,
+  // 20 kJ per success against 98 % and 10.7 kJ without; docs/sim.md).
   bool geofence = false;
   // Additions (defaults keep the fields above the whole story):
   // A hand-made world used instead of generate_world(world, seed); required when world is Custom.
