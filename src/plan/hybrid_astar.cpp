@@ -902,8 +902,10 @@ struct HybridAStar::Impl {
         const Eigen::Vector3d r(params.unknown_near_radius, params.unknown_near_radius, 0.0);
         cc.unknown_box.min = pb.start.p - r;
         cc.unknown_box.max = pb.start.p + r;
-        // Above every cell a driving body meets.
-        cc.unknown_box.min.z() = (std::floor((ground_z + body_reach.z()) / map_res + 1e-9) + 1.0) * map_res;
+        // Above every cell a driving body meets, or from the floor up.
+        cc.unknown_box.min.z() = params.unknown_near_at_ground
+                                     ? params.floor_height
+                                     : (std::floor((ground_z + body_reach.z()) / map_res + 1e-9) + 1.0) * map_res;
         cc.unknown_box.max.z() = std::numeric_limits<double>::infinity();
         const Eigen::Vector3d half_cell = Eigen::Vector3d::Constant(0.5 * map_res);
         cc.unknown_exempt.min = pb.start.p - body_reach - half_cell;

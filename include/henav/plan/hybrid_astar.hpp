@@ -129,6 +129,11 @@ struct HybridAStarParams {
   // what lies above or beside the robot, and climbs into that space hit rings it never saw.
   // When no path exists so, the search runs once more with unknown free (EGO). 0 = off. (ours)
   double unknown_near_radius = 1.5;  // m
+  // The same rule for the cells a driving body meets too (from the floor up), so the robot also
+  // drives only through seen space near the start (with the same fallback). Off by default: it
+  // cut room collisions with an 8 Hz camera 4 -> 1 but dropped the corridor 98 -> 91 %
+  // (docs/plan-frontend.md, "Seen ground near the start"). (ours)
+  bool unknown_near_at_ground = false;
   // Landings whose touchdown lies within unknown_near_radius of the start need the driving
   // body's box there seen (no Unknown cell), in the unknown-free fallback too: the camera never
   // sees the floor right below the robot. (ours)

@@ -662,6 +662,44 @@ TEST(HybridAStar, TakeOffsClimbThroughSeenSpaceNearTheStart) {
   EXPECT_TRUE(rb.stats.unknown_near_fallback);
 }
 
+// On the floor with an unseen block straight ahead, inside the near field, and the goal beyond
+// it: by default the search drives straight through the unseen cells (EGO's optimism); with
+// unknown_near_at_ground it drives round them through seen space.
+TEST(HybridAStar, DrivesThroughSeenSpaceNearTheStartWhenAskedTo) {
+  const Scene sc = make_scene({}, kRegion);
+  sc.grid->fill_box(V3(0.5, -0.6, 0.0), V3(1.3, 0.6, 2.6), map::CellState::Unknown);
+  sc.grid->finalize();
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(3, 0, kGround));
+  const double near = HybridAStarParams{}.unknown_near_radius;
+  ASSERT_GT(near, 1.3);
+  const double reach = detail::body_reach(RobotBody{}, HybridAStarParams{}.body_margin).x();
+  // Path samples whose centre cell is unseen.
+  auto unseen_samples = [&](const SearchResult& r) {
+    int n = 0;
+    for (const PathSample& s : r.sample(0.02))
+      if (sc.grid->state(s.p) == map::CellState::Unknown) ++n;
+    return n;
+  };
+  HybridAStar by_default;
+  const SearchResult rd = by_default.search(p);
+  ASSERT_EQ(rd.status, PlanStatus::Success) << rd.message;
+  EXPECT_GT(unseen_samples(rd), 0) << "the premise: the default drives through the unseen block";
+
+  HybridAStarParams params;
+  params.unknown_near_at_ground = true;
+  HybridAStar seen_only(params);
+  const SearchResult r = seen_only.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  EXPECT_FALSE(r.stats.unknown_near_fallback);
+  EXPECT_EQ(unseen_samples(r), 0);
+  for (const PathSample& s : r.sample(0.02)) {
+    EXPECT_EQ(s.mode, Mode::Ground);
+    if (s.p.x() > 0.5 - reach && s.p.x() < 1.3 + reach)
+      EXPECT_GE(std::abs(s.p.y()), 0.6 + reach - 0.1) << "its body box stays out of the block (one cell of rounding)";
+  }
+  expect_valid_path(r, sc.world, p, params);
+}
+
 // Hovering 0.8 m up with the floor below and 1.2 m ahead unseen (a forward camera never sees
 // what lies under the robot), the goal in that patch: the default search touches down only
 // where the driving body's box is seen (then drives back); without the rule the body's box at
