@@ -98,17 +98,26 @@ bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi
           if (map_->is_occupied_inflated(q, cfg_.predictions)) return false;
         }
   }
-  if (cfg_.unknown_is_occupied) {
-    // Unknown is not inflated by the map, so every covered cell is asked.
-    for (int z = lo.z(); z <= hi.z(); ++z)
-      for (int y = lo.y(); y <= hi.y(); ++y)
-        for (int x = lo.x(); x <= hi.x(); ++x) {
-          const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
-          if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return false;
-        }
-    return true;
-  }
+  // Unknown is not inflated by the map, so every covered cell is asked.
+  if (cfg_.unknown_is_occupied) return !any_unknown_cell(lo, hi);
   return unknown_mask_.empty() || !any_unknown(lo, hi);
+}
+
+bool BodyClearance::any_unknown_cell(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
+  for (int z = lo.z(); z <= hi.z(); ++z)
+    for (int y = lo.y(); y <= hi.y(); ++y)
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        const Eigen::Vector3d q((x + 0.5) * res_, (y + 0.5) * res_, (z + 0.5) * res_);
+        if (map_->state(q, cfg_.predictions) == map::CellState::Unknown) return true;
+      }
+  return false;
+}
+
+bool BodyClearance::seen(const Eigen::Vector3d& p) const {
+  if (map_ == nullptr || !p.allFinite()) return false;
+  Eigen::Vector3i lo, hi;
+  range(p, lo, hi);
+  return !any_unknown_cell(lo, hi);
 }
 
 // Whether a cell of [lo, hi] is marked in unknown_mask_ (Unknown, centre in unknown_box, not in

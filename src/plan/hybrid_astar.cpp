@@ -609,19 +609,7 @@ struct HybridAStar::Impl {
     if (!params.landing_needs_seen_floor || params.unknown_near_radius <= 0.0 ||
         (p - start_p).head<2>().cwiseAbs().maxCoeff() > params.unknown_near_radius)
       return true;
-    const int z0 = static_cast<int>(std::floor(params.floor_height / map_res + 1e-9));
-    const int z1 = static_cast<int>(std::floor((ground_z + body_reach.z()) / map_res - 1e-9));
-    const int x0 = static_cast<int>(std::floor((p.x() - body_reach.x()) / map_res));
-    const int x1 = static_cast<int>(std::floor((p.x() + body_reach.x()) / map_res));
-    const int y0 = static_cast<int>(std::floor((p.y() - body_reach.y()) / map_res));
-    const int y1 = static_cast<int>(std::floor((p.y() + body_reach.y()) / map_res));
-    for (int z = z0; z <= z1; ++z)
-      for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x) {
-          const Eigen::Vector3d c((x + 0.5) * map_res, (y + 0.5) * map_res, (z + 0.5) * map_res);
-          if (map->state(c, params.predictions) == map::CellState::Unknown) return false;
-        }
-    return true;
+    return clearance.seen(p);
   }
 
   // Collision-checks an unverified node's primitive (once); false when it collides.

@@ -301,10 +301,13 @@ class CameraPacedClock {
  public:
   double operator()() {
     std::lock_guard<std::mutex> lk(m_);
-    const double raw = rate_ * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() - held_;
-    if (raw > frame_due_) held_ += raw - frame_due_;
-    last_ = std::max(last_, std::min(raw, frame_due_));
-    return last_;
+    // Monotonic: held_ only grows by what is cut off, and frame_due_ only grows.
+    double t = rate_ * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() - held_;
+    if (t > frame_due_) {
+      held_ += t - frame_due_;
+      t = frame_due_;
+    }
+    return t;
   }
   // The camera rendered the frame due at the current frame_due; the next is due `period` later.
   void frame_rendered(double period) {
@@ -318,7 +321,6 @@ class CameraPacedClock {
   std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
   double held_ = 0.0;       // simulated seconds spent waiting for the camera
   double frame_due_ = 0.0;  // when the next frame is due
-  double last_ = 0.0;
 };
 
 TEST(Pipeline, ThreadedModeReachesTheGoalInScaledRealTime) {

@@ -71,12 +71,16 @@ class HENAV_API BodyClearance {
   const BodyClearanceConfig& config() const { return cfg_; }
   // Whether some cell of unknown_box is Unknown (and not exempt), i.e. the box can block.
   bool box_has_unknown() const { return box_has_unknown_; }
+  // Whether no cell the body at p covers (its range, from the floor up) is Unknown, whatever the
+  // unknown rules say: the body's box there has been seen.
+  bool seen(const Eigen::Vector3d& p) const;
   const map::OccupancyQuery* map() const { return map_; }
 
  private:
   bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
   bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
   bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
+  bool any_unknown_cell(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;  // asks the map
   void fill_unknown_mask();
 
   const map::OccupancyQuery* map_ = nullptr;
