@@ -3,6 +3,7 @@
 #define EIGEN_DONT_PARALLELIZE  // threads are ours (Context::threads), never Eigen's
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -163,7 +164,8 @@ void Sgfe::prepare(const Context& ctx, const std::shared_ptr<const CoordSet>& co
   std::size_t gmax = 0;
   for (auto gc : groups_) gmax = std::max(gmax, static_cast<std::size_t>(gc));
   if (reference_) return;  // the reference keeps its own double buffers (allocates; oracle only)
-  ctx_.resize(np * n * h);
+  std::size_t gsum = 0;
+  for (auto gc : groups_) gsum += static_cast<std::size_t>(gc);
   s_.resize(n * h);
   z_.resize(n * h);
   u_.resize(n * h);
@@ -171,7 +173,7 @@ void Sgfe::prepare(const Context& ctx, const std::shared_ptr<const CoordSet>& co
   r_.resize(n * cr);
   mean_.resize(gmax * cr);
   cnt_.resize(gmax);
-  gctx_.resize(gmax * h);
+  gctx_.resize(gsum * h);
 }
 
 void Sgfe::bind(const float* input, float* output) noexcept {
@@ -206,50 +208,60 @@ void Sgfe::run_fast() noexcept {
   for_chunks(n, threads_, [&](std::int64_t a, std::int64_t b) {
     linear(in_, ci, ci, w_.reduce_w.data(), w_.reduce_b.data(), cr, cat, 2 * cr, a, b, Act::Relu, T(t_.reduce_w));
   });
+  std::size_t goff = 0;  // scale i's group contexts start at gctx_ + goff * h
+  std::array<std::size_t, 8> gbase{};  // pool_scales has at most 8 entries (validate)
   for (std::size_t i = 0; i < np; ++i) {
     const std::int32_t G = groups_[i];
-    const auto& g = group_[i];
-    std::fill(mean_.begin(), mean_.begin() + static_cast<std::ptrdiff_t>(G) * cr, 0.0f);
-    std::fill(cnt_.begin(), cnt_.begin() + G, 0.0f);
+    const std::int32_t* g = group_[i].data();
+    float* mean = mean_.data();
+    float* cnt = cnt_.data();
+    std::fill(mean, mean + static_cast<std::ptrdiff_t>(G) * cr, 0.0f);
+    std::fill(cnt, cnt + G, 0.0f);
     for (std::int64_t r = 0; r < n; ++r) {  // serial: N*Cr adds, cheap next to the GEMMs
-      float* m = mean_.data() + static_cast<std::size_t>(g[static_cast<std::size_t>(r)]) * static_cast<std::size_t>(cr);
+      float* m = mean + static_cast<std::size_t>(g[r]) * static_cast<std::size_t>(cr);
       const float* x = cat + r * 2 * cr;
       for (int c = 0; c < cr; ++c) m[c] += x[c];
-      cnt_[static_cast<std::size_t>(g[static_cast<std::size_t>(r)])] += 1.0f;
+      cnt[g[r]] += 1.0f;
     }
     for (std::int32_t k = 0; k < G; ++k) {
-      float* m = mean_.data() + static_cast<std::size_t>(k) * static_cast<std::size_t>(cr);
-      const float cnt = cnt_[static_cast<std::size_t>(k)];
-      for (int c = 0; c < cr; ++c) m[c] /= cnt;
+      float* m = mean + static_cast<std::size_t>(k) * static_cast<std::size_t>(cr);
+      const float cn = cnt[k];
+      for (int c = 0; c < cr; ++c) m[c] /= cn;
     }
+    gbase[i] = goff;
+    float* gc = gctx_.data() + goff * static_cast<std::size_t>(h);
     for_chunks(G, threads_, [&](std::int64_t a, std::int64_t b) {
-      linear(mean_.data(), cr, cr, w_.ctx_w[i].data(), w_.ctx_b[i].data(), h, gctx_.data(), h, a, b, Act::Relu,
-             T(t_.ctx_w[i]));
+      linear(mean, cr, cr, w_.ctx_w[i].data(), w_.ctx_b[i].data(), h, gc, h, a, b, Act::Relu, T(t_.ctx_w[i]));
     });
-    float* cx = ctx_.data() + i * static_cast<std::size_t>(n) * static_cast<std::size_t>(h);
-    for (std::int64_t r = 0; r < n; ++r) {
-      const float* src = gctx_.data() + static_cast<std::size_t>(g[static_cast<std::size_t>(r)]) * static_cast<std::size_t>(h);
-      std::copy(src, src + h, cx + r * h);
-    }
+    goff += static_cast<std::size_t>(G);
   }
+  // The voxels read their groups' contexts in place (no per-voxel copy of them).
+  auto context = [&](std::size_t i, std::int64_t r) {
+    return gctx_.data() + (gbase[i] + static_cast<std::size_t>(group_[i][static_cast<std::size_t>(r)])) * static_cast<std::size_t>(h);
+  };
   for_chunks(n, threads_, [&](std::int64_t a, std::int64_t b) {
     float* s = s_.data();
-    for (std::int64_t r = a; r < b; ++r)
-      for (int c = 0; c < h; ++c) {
-        float acc = 0.0f;  // sum in pool-scale order, like Python's sum()
-        for (std::size_t i = 0; i < np; ++i) acc += ctx_[(i * static_cast<std::size_t>(n) + static_cast<std::size_t>(r)) * static_cast<std::size_t>(h) + static_cast<std::size_t>(c)];
-        s[r * h + c] = acc;
+    for (std::int64_t r = a; r < b; ++r) {
+      float* sr = s + r * h;
+      for (int c = 0; c < h; ++c) sr[c] = 0.0f;  // sum in pool-scale order, like Python's sum()
+      for (std::size_t i = 0; i < np; ++i) {
+        const float* cx = context(i, r);
+        for (int c = 0; c < h; ++c) sr[c] += cx[c];
       }
+    }
     linear(s, h, h, w_.fc_w.data(), nullptr, h, z_.data(), h, a, b, Act::Relu, T(t_.fc_w));
     float* u = u_.data();
     for (std::size_t i = 0; i < np; ++i) {
       linear(z_.data(), h, h, w_.gate_w[i].data(), w_.gate_b[i].data(), h, s, h, a, b, Act::Sigmoid, T(t_.gate_w[i]));
-      const float* cx = ctx_.data() + i * static_cast<std::size_t>(n) * static_cast<std::size_t>(h);
-      for (std::int64_t r = a; r < b; ++r)
-        for (int c = 0; c < h; ++c) {
-          const float v = s[r * h + c] * cx[r * h + c];
-          u[r * h + c] = i == 0 ? v : u[r * h + c] + v;
-        }
+      for (std::int64_t r = a; r < b; ++r) {
+        const float* cx = context(i, r);
+        const float* sr = s + r * h;
+        float* ur = u + r * h;
+        if (i == 0)
+          for (int c = 0; c < h; ++c) ur[c] = sr[c] * cx[c];
+        else
+          for (int c = 0; c < h; ++c) ur[c] += sr[c] * cx[c];
+      }
     }
     linear(u, h, h, w_.out_fc_w.data(), nullptr, cr, cat + cr, 2 * cr, a, b, Act::None, T(t_.out_fc_w));
     linear(cat, 2 * cr, 2 * cr, w_.lin0_w.data(), nullptr, cr, r_.data(), cr, a, b, Act::Relu, T(t_.lin0_w));

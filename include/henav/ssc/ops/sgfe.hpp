@@ -74,7 +74,8 @@ class HENAV_API Sgfe {
   std::vector<std::vector<std::int32_t>> group_;  // per scale: row -> group
   std::vector<std::int32_t> groups_;              // per scale: group count
   std::vector<std::int32_t> slot_;                // scratch: dense cell -> group
-  std::vector<float> r_, ctx_, s_, z_, u_, cat_, mean_, cnt_, gctx_;
+  std::vector<float> r_, s_, z_, u_, cat_, mean_, cnt_;
+  std::vector<float> gctx_;  // per pool scale: [groups][Cr/2] context of each group
   const float* in_ = nullptr;
   float* out_ = nullptr;
 };

@@ -12,6 +12,14 @@
 
 #include "henav/ssc/detail/sparse_kernels.hpp"
 
+#if defined(__clang__)
+#define HENAV_LINEAR_UNROLL _Pragma("clang loop unroll(full)")
+#elif defined(__GNUC__)
+#define HENAV_LINEAR_UNROLL _Pragma("GCC unroll 16")
+#else
+#define HENAV_LINEAR_UNROLL
+#endif
+
 namespace henav::ssc::detail {
 namespace {
 
@@ -33,29 +41,39 @@ inline __m512 exp_ps(__m512 x) noexcept {
   return _mm512_scalef_ps(p, n);
 }
 
+// Every loop over the register tile is unrolled: GCC otherwise keeps acc in a stack array and
+// stores all of it back on every input step (measured: 2/3 of SGFE's time in those stores).
 template <int NB, int NR>
 inline void tile(const float* x, std::int64_t ldx, int in, const float* wt, const float* b, int out, float* y,
                  std::int64_t ldy, int col0, int act) noexcept {
   __mmask16 m[NB];
+  HENAV_LINEAR_UNROLL
   for (int k = 0; k < NB; ++k) {
     const int left = out - col0 - 16 * k;
     m[k] = left >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << left) - 1u);
   }
   __m512 acc[NR][NB];
+  HENAV_LINEAR_UNROLL
   for (int k = 0; k < NB; ++k) {
     const __m512 bv = b ? _mm512_maskz_loadu_ps(m[k], b + col0 + 16 * k) : _mm512_set1_ps(0.0f);
+    HENAV_LINEAR_UNROLL
     for (int r = 0; r < NR; ++r) acc[r][k] = bv;
   }
   for (int i = 0; i < in; ++i) {
     __m512 wv[NB];
+    HENAV_LINEAR_UNROLL
     for (int k = 0; k < NB; ++k) wv[k] = _mm512_maskz_loadu_ps(m[k], wt + static_cast<std::int64_t>(i) * out + col0 + 16 * k);
+    HENAV_LINEAR_UNROLL
     for (int r = 0; r < NR; ++r) {
       const __m512 xv = _mm512_set1_ps(x[r * ldx + i]);
+      HENAV_LINEAR_UNROLL
       for (int k = 0; k < NB; ++k) acc[r][k] = _mm512_fmadd_ps(xv, wv[k], acc[r][k]);
     }
   }
   const __m512 zero = _mm512_set1_ps(0.0f);
+  HENAV_LINEAR_UNROLL
   for (int r = 0; r < NR; ++r)
+    HENAV_LINEAR_UNROLL
     for (int k = 0; k < NB; ++k) {
       __m512 v = acc[r][k];
       if (act == 1) v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(v, zero, _CMP_GT_OQ), v);
