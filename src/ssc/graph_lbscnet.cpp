@@ -40,15 +40,23 @@ void fold_copy(const TensorView& t3, const TensorView& t2, bool to2d, int thread
   const Shape s = t3.shape();
   const std::int64_t hw = std::int64_t{s.h} * s.w;
   const int pairs = s.c * s.d;
+  // Pixel-major in chunks: the 16 (c, z) planes that share a 64-byte line are all copied while
+  // the chunk's lines sit in L1/L2 (plane by plane, every line was fetched 16 times: 26 ms
+  // for the 16 MiB of cca_1 at 128 x 128).
+  constexpr std::int64_t kPixels = 64;
+  const std::int64_t chunks = (hw + kPixels - 1) / kPixels;
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
-  for (int p = 0; p < pairs; ++p) {
-    const int c = p / s.d, z = p % s.d;
-    float* a = t3.data() + t3.offset(0, c, z, 0, 0);
-    float* b = t2.data() + t2.offset(0, p, 0, 0, 0);
-    if (to2d)
-      for (std::int64_t i = 0; i < hw; ++i) b[i * kChannelBlock] = a[i * kChannelBlock];
-    else
-      for (std::int64_t i = 0; i < hw; ++i) a[i * kChannelBlock] = b[i * kChannelBlock];
+  for (std::int64_t k = 0; k < chunks; ++k) {
+    const std::int64_t i0 = k * kPixels, i1 = std::min(hw, i0 + kPixels);
+    for (int p = 0; p < pairs; ++p) {
+      const int c = p / s.d, z = p % s.d;
+      float* a = t3.data() + t3.offset(0, c, z, 0, 0);
+      float* b = t2.data() + t2.offset(0, p, 0, 0, 0);
+      if (to2d)
+        for (std::int64_t i = i0; i < i1; ++i) b[i * kChannelBlock] = a[i * kChannelBlock];
+      else
+        for (std::int64_t i = i0; i < i1; ++i) a[i * kChannelBlock] = b[i * kChannelBlock];
+    }
   }
 }
 
