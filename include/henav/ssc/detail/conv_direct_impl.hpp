@@ -48,18 +48,14 @@ struct Geometry {
   float slope;
 };
 
-// One tile: output row (n, od, oh), pixels [ow0, ow0 + PW), output blocks [ob0, ob0 + OB),
-// input blocks [icb0, icb1), taps kx in [kx0, kx1). first: start from bias, else accumulate
-// onto the stored partial sums; last: apply the activation.
+// The accumulators of an OB x PW tile: start from the bias (first input chunk) or from the
+// partial sums stored at out; after the last chunk apply the activation, then store.
 template <class T, int OB, int PW>
-void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, int icb1,
-          int kx0, int kx1, bool first, bool last) noexcept {
+inline void load_acc(const Geometry& g, const float* out, int ob0, bool first,
+                     typename T::V (&acc)[PW][OB * T::kVecsPerBlock]) noexcept {
   using V = typename T::V;
-  constexpr int kVpb = T::kVecsPerBlock;  // vectors per 16-channel block
+  constexpr int kVpb = T::kVecsPerBlock;
   constexpr int kNv = OB * kVpb;
-  V acc[PW][kNv];
-  float* out = g.out + n * g.out_ns + ob0 * g.out_cs + (std::int64_t{od} * g.OH + oh) * g.OW * kB +
-               std::int64_t{ow0} * kB;
   if (first) {
     HENAV_CONV_UNROLL
     for (int v = 0; v < kNv; ++v) {
@@ -74,6 +70,48 @@ void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, 
       for (int v = 0; v < kNv; ++v)
         acc[p][v] = T::load(out + (v / kVpb) * g.out_cs + p * kB + (v % kVpb) * T::kLanes);
   }
+}
+
+template <class T, int OB, int PW>
+inline void store_acc(const Geometry& g, float* out, bool last,
+                      typename T::V (&acc)[PW][OB * T::kVecsPerBlock]) noexcept {
+  using V = typename T::V;
+  constexpr int kVpb = T::kVecsPerBlock;
+  constexpr int kNv = OB * kVpb;
+  if (last) {
+    if (g.act == ActivationKind::Relu) {
+      HENAV_CONV_UNROLL
+      for (int p = 0; p < PW; ++p)
+        HENAV_CONV_UNROLL
+        for (int v = 0; v < kNv; ++v) acc[p][v] = T::relu(acc[p][v]);
+    } else if (g.act == ActivationKind::LeakyRelu) {
+      const V s = T::set1(g.slope);
+      HENAV_CONV_UNROLL
+      for (int p = 0; p < PW; ++p)
+        HENAV_CONV_UNROLL
+        for (int v = 0; v < kNv; ++v) acc[p][v] = T::leaky(acc[p][v], s);
+    }
+  }
+  HENAV_CONV_UNROLL
+  for (int p = 0; p < PW; ++p)
+    HENAV_CONV_UNROLL
+    for (int v = 0; v < kNv; ++v)
+      T::store(out + (v / kVpb) * g.out_cs + p * kB + (v % kVpb) * T::kLanes, acc[p][v]);
+}
+
+// One tile: output row (n, od, oh), pixels [ow0, ow0 + PW), output blocks [ob0, ob0 + OB),
+// input blocks [icb0, icb1), taps kx in [kx0, kx1). first: start from bias, else accumulate
+// onto the stored partial sums; last: apply the activation.
+template <class T, int OB, int PW>
+void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, int icb1,
+          int kx0, int kx1, bool first, bool last) noexcept {
+  using V = typename T::V;
+  constexpr int kVpb = T::kVecsPerBlock;  // vectors per 16-channel block
+  constexpr int kNv = OB * kVpb;
+  V acc[PW][kNv];
+  float* out = g.out + n * g.out_ns + ob0 * g.out_cs + (std::int64_t{od} * g.OH + oh) * g.OW * kB +
+               std::int64_t{ow0} * kB;
+  load_acc<T, OB, PW>(g, out, ob0, first, acc);
   const int taps_hw = g.kh * g.kw;
   for (int icb = icb0; icb < icb1; ++icb) {
     const float* in_c = g.in + n * g.in_ns + icb * g.in_cs;
@@ -106,25 +144,7 @@ void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, 
       }
     }
   }
-  if (last) {
-    if (g.act == ActivationKind::Relu) {
-      HENAV_CONV_UNROLL
-      for (int p = 0; p < PW; ++p)
-        HENAV_CONV_UNROLL
-        for (int v = 0; v < kNv; ++v) acc[p][v] = T::relu(acc[p][v]);
-    } else if (g.act == ActivationKind::LeakyRelu) {
-      const V s = T::set1(g.slope);
-      HENAV_CONV_UNROLL
-      for (int p = 0; p < PW; ++p)
-        HENAV_CONV_UNROLL
-        for (int v = 0; v < kNv; ++v) acc[p][v] = T::leaky(acc[p][v], s);
-    }
-  }
-  HENAV_CONV_UNROLL
-  for (int p = 0; p < PW; ++p)
-    HENAV_CONV_UNROLL
-    for (int v = 0; v < kNv; ++v)
-      T::store(out + (v / kVpb) * g.out_cs + p * kB + (v % kVpb) * T::kLanes, acc[p][v]);
+  store_acc<T, OB, PW>(g, out, last, acc);
 }
 
 using TileFn = void (*)(const Geometry&, int, int, int, int, int, int, int, int, int, bool,
@@ -163,6 +183,82 @@ int max_pixels(int ob) noexcept {
   }
   if (ob == 2) return Tiles<T, 2>::kPw;
   return Tiles<T, 1>::kPw;
+}
+
+// A 1x1 tile (the Winograd position GEMMs and flattened 1x1 convolutions): the same
+// arithmetic as tile() with taps == 1, but with one weight pointer per output block stepped
+// through the input blocks and nothing else live, so the 24 accumulators, 4 weight vectors
+// and a broadcast leave the compiler enough registers (tile()'s generic tap loops made GCC
+// spill its address arithmetic to the stack: 45 % of peak on the Winograd GEMMs).
+template <class T, int OB, int PW>
+void gemm_tile(const Geometry& g, int n, int ow0, int ob0, int icb0, int icb1, bool first,
+               bool last) noexcept {
+  using V = typename T::V;
+  constexpr int kVpb = T::kVecsPerBlock;
+  constexpr int kNv = OB * kVpb;
+  V acc[PW][kNv];
+  float* out = g.out + n * g.out_ns + ob0 * g.out_cs + std::int64_t{ow0} * kB;
+  load_acc<T, OB, PW>(g, out, ob0, first, acc);
+  const float* a = g.in + n * g.in_ns + icb0 * g.in_cs + std::int64_t{ow0} * kB;
+  const float* wb[OB];
+  HENAV_CONV_UNROLL
+  for (int b = 0; b < OB; ++b) wb[b] = g.w + (std::int64_t{ob0 + b} * g.cbi + icb0) * kB * kB;
+  for (int icb = icb0; icb < icb1; ++icb) {
+    HENAV_CONV_UNROLL
+    for (int ci = 0; ci < kB; ++ci) {
+      V wv[kNv];
+      HENAV_CONV_UNROLL
+      for (int v = 0; v < kNv; ++v) wv[v] = T::load(wb[v / kVpb] + ci * kB + (v % kVpb) * T::kLanes);
+      HENAV_CONV_UNROLL
+      for (int p = 0; p < PW; ++p) {
+        const V b = T::broadcast(a + p * kB + ci);
+        HENAV_CONV_UNROLL
+        for (int v = 0; v < kNv; ++v) acc[p][v] = T::fma(wv[v], b, acc[p][v]);
+      }
+    }
+    a += g.in_cs;
+    HENAV_CONV_UNROLL
+    for (int b = 0; b < OB; ++b) wb[b] += kB * kB;
+  }
+  store_acc<T, OB, PW>(g, out, last, acc);
+}
+
+using GemmFn = void (*)(const Geometry&, int, int, int, int, int, bool, bool) noexcept;
+
+template <class T, int OB, int... P>
+constexpr std::array<GemmFn, sizeof...(P)> make_gemm_table(std::integer_sequence<int, P...>) {
+  return {&gemm_tile<T, OB, P + 1>...};
+}
+
+template <class T, int OB>
+struct GemmTiles {
+  static constexpr std::array<GemmFn, T::pixels_for(OB)> kTable =
+      make_gemm_table<T, OB>(std::make_integer_sequence<int, T::pixels_for(OB)>{});
+};
+
+template <class T>
+GemmFn gemm_fn(int ob, int pw) noexcept {
+  const auto i = static_cast<std::size_t>(pw - 1);
+  if constexpr (T::kMaxOb >= 4) {
+    if (ob == 4) return GemmTiles<T, 4>::kTable[i];
+    if (ob == 3) return GemmTiles<T, 3>::kTable[i];
+  }
+  if (ob == 2) return GemmTiles<T, 2>::kTable[i];
+  return GemmTiles<T, 1>::kTable[i];
+}
+
+// Pixels [x0, x1) of a 1x1 problem (g.W the pixel count; weights, input and output laid out as
+// for tile() with taps == 1), output blocks [ob0, ob0 + ob), input blocks in chunks.
+template <class T>
+void gemm_row(const Geometry& g, int n, int ob0, int ob, int x0, int x1, int chunk) noexcept {
+  const int pw_max = max_pixels<T>(ob);
+  for (int icb0 = 0; icb0 < g.cbi; icb0 += chunk) {
+    const int icb1 = std::min(g.cbi, icb0 + chunk);
+    for (int ow = x0; ow < x1; ow += pw_max) {
+      const int pw = std::min(pw_max, x1 - ow);
+      gemm_fn<T>(ob, pw)(g, n, ow, ob0, icb0, icb1, icb0 == 0, icb1 == g.cbi);
+    }
+  }
 }
 
 // One output row of one output-channel group, all input chunks.
@@ -260,15 +356,7 @@ void run(const ConvProblem& p, const TensorView& in, const TensorView& out,
       row<T>(g, n, od, oh, ob0, ob, chunk);
     } else {
       // Segment of a flattened 1x1 plane: no borders, so only full and tail tiles.
-      const int pw_max = max_pixels<T>(ob);
-      const int x0 = s * seg, x1 = std::min(g.OW, x0 + seg);
-      for (int icb0 = 0; icb0 < g.cbi; icb0 += chunk) {
-        const int icb1 = std::min(g.cbi, icb0 + chunk);
-        for (int ow = x0; ow < x1; ow += pw_max) {
-          const int pw = std::min(pw_max, x1 - ow);
-          tile_fn<T>(ob, pw)(g, n, 0, 0, ow, ob0, icb0, icb1, 0, 1, icb0 == 0, icb1 == g.cbi);
-        }
-      }
+      gemm_row<T>(g, n, ob0, ob, s * seg, std::min(g.OW, (s + 1) * seg), chunk);
     }
   };
 #if defined(HENAV_HAVE_OPENMP)

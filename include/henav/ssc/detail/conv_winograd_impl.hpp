@@ -285,7 +285,7 @@ void run(const ConvProblem& p, const TensorView& in, const TensorView& out, int 
       g.w = p.winograd + std::int64_t{pos} * cbo * cbi * kB * kB;
       for (int grp = 0; grp < groups; ++grp) {
         const int ob0 = grp * kMaxOb;
-        conv_direct::row<T>(g, 0, 0, 0, ob0, std::min(kMaxOb, cbo - ob0), icb_chunk);
+        conv_direct::gemm_row<T>(g, 0, ob0, std::min(kMaxOb, cbo - ob0), 0, nt, icb_chunk);
       }
     }
     // 3. output transform
