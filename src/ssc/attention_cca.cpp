@@ -111,7 +111,7 @@ void CrissCrossAttention::prepare(const Context& ctx, const TensorView& x, const
   const std::size_t slab = static_cast<std::size_t>(s.c) * wp_;
   const std::size_t rows = static_cast<std::size_t>(s.n) * s.h;
   const std::size_t tile = detail::cca_tile_floats(s.h, s.w, wp_);
-  work_.assign(rows * slab * 4 + tile * static_cast<std::size_t>(threads_), 0.0f);
+  work_.assign(rows * (slab + 3 * detail::cca_slab_floats(s.c, wp_)) + tile * static_cast<std::size_t>(threads_), 0.0f);
   ws_ = work_.data();
   if (!aligned64(ws_)) bad("internal: workspace is not 64-byte aligned");
 }
@@ -133,7 +133,8 @@ void CrissCrossAttention::run_reference() const noexcept {
 void CrissCrossAttention::run_fused() const noexcept {
   const Shape s = x_.shape();
   const int C = s.c, H = s.h, W = s.w, wp = wp_;
-  const std::size_t slab = static_cast<std::size_t>(C) * wp;
+  const std::size_t slab = static_cast<std::size_t>(C) * wp;  // input rows (unpadded)
+  const std::size_t qkv_row = 3 * detail::cca_slab_floats(C, wp);
   const int rows = s.n * H;
   float* xs = ws_;
   float* qkv = ws_ + static_cast<std::size_t>(rows) * slab;
@@ -171,7 +172,7 @@ void CrissCrossAttention::run_fused() const noexcept {
   p.bqkv = bqkv_.data();
   p.xs = xs;
   p.qkv = qkv;
-  p.tiles = qkv + static_cast<std::size_t>(rows) * 3 * slab;
+  p.tiles = qkv + static_cast<std::size_t>(rows) * qkv_row;
   p.tile_floats = detail::cca_tile_floats(H, W, wp);
   p.threads = threads;
 #if defined(HENAV_SSC_X86_KERNELS)
@@ -186,7 +187,7 @@ void CrissCrossAttention::run_fused() const noexcept {
   for (int r = 0; r < rows; ++r) {
     const int n = r / H, h = r % H;
     const float* xr = xs + static_cast<std::size_t>(r) * slab;
-    const float* orow = qkv + static_cast<std::size_t>(r) * 3 * slab;
+    const float* orow = qkv + static_cast<std::size_t>(r) * qkv_row;
     if (blocked) {
       for (int cb = 0; cb < y_.channel_blocks(); ++cb) {
         float* dst = y_.data() + y_.offset(n, cb * kChannelBlock, 0, h, 0);

@@ -24,8 +24,20 @@
 #define HENAV_CCA_UNROLL
 #endif
 
+#if defined(__GNUC__) || defined(__clang__)
+#define HENAV_CCA_PREFETCH(addr) __builtin_prefetch(addr)
+#else
+#define HENAV_CCA_PREFETCH(addr)
+#endif
+
 namespace henav::ssc::detail {
 namespace {
+
+// Channels (column energies) or key rows (column aggregation) per pass over a strip.
+constexpr int kCcaChunk = 32;
+// The column kernels' key and value lines are a new row (~400 KB away) or channel each step,
+// which the hardware prefetchers do not follow; fetch them this many steps ahead.
+constexpr int kCcaPrefetch = 8;
 
 template <class S>
 struct CcaImpl {
@@ -33,9 +45,9 @@ struct CcaImpl {
   static constexpr int L = S::kLanes;
 
   const CcaProblem& p;
-  std::size_t slab;  // floats per [c][wp] slab
+  std::size_t slab;  // floats between the Q, K and V slabs (padded, cca_slab_floats)
 
-  const float* xrow(int r) const { return p.xs + static_cast<std::size_t>(r) * slab; }
+  const float* xrow(int r) const { return p.xs + static_cast<std::size_t>(r) * p.c * p.wp; }
   float* q(int r) const { return p.qkv + static_cast<std::size_t>(r) * 3 * slab; }
   const float* k(int r) const { return p.qkv + (static_cast<std::size_t>(r) * 3 + 1) * slab; }
   const float* v(int r) const { return p.qkv + (static_cast<std::size_t>(r) * 3 + 2) * slab; }
@@ -46,7 +58,10 @@ struct CcaImpl {
     const int C = p.c, wp = p.wp;
     const float* x = xrow(r);
     const float* w = p.wqkv + static_cast<std::size_t>(o) * C;
-    float* out = p.qkv + static_cast<std::size_t>(r) * 3 * slab + static_cast<std::size_t>(o) * wp;
+    float* out[M];  // output o + m is channel (o + m) % C of slab (o + m) / C (Q, K or V)
+    HENAV_CCA_UNROLL
+    for (int m = 0; m < M; ++m)
+      out[m] = q(r) + static_cast<std::size_t>((o + m) / C) * slab + static_cast<std::size_t>((o + m) % C) * wp;
     for (int x0 = 0; x0 < wp; x0 += 2 * L) {
       V acc[M][2];
       HENAV_CCA_UNROLL
@@ -63,8 +78,8 @@ struct CcaImpl {
       }
       HENAV_CCA_UNROLL
       for (int m = 0; m < M; ++m) {
-        S::store(out + static_cast<std::size_t>(m) * wp + x0, acc[m][0]);
-        S::store(out + static_cast<std::size_t>(m) * wp + x0 + L, acc[m][1]);
+        S::store(out[m] + x0, acc[m][0]);
+        S::store(out[m] + x0 + L, acc[m][1]);
       }
     }
   }
@@ -75,20 +90,25 @@ struct CcaImpl {
     for (; o < O; ++o) proj_tile<1>(r, o);
   }
 
-  // ---- column energies for R query rows r0.. against key rows j..j+J of the same image
+  // ---- column energies for R query rows r0.. against key rows j..j+J of the same image,
+  // channels [c0, c1): starts from zero for the first chunk, else adds onto the stored sums
+  // (the same FMA sequence as one pass over all channels, so the result is bit-identical).
   template <int R, int J>
-  void col_energy(int r0, int jrow0, int j, int x0, float* e, std::size_t estride) const {
-    const int C = p.c, wp = p.wp;
+  void col_energy(int r0, int jrow0, int j, int x0, int c0, int c1, float* e, std::size_t estride) const {
+    const int wp = p.wp;
     V acc[R][J];
     HENAV_CCA_UNROLL
     for (int a = 0; a < R; ++a)
       HENAV_CCA_UNROLL
-      for (int b = 0; b < J; ++b) acc[a][b] = S::zero();
-    for (int c = 0; c < C; ++c) {
+      for (int b = 0; b < J; ++b)
+        acc[a][b] = c0 == 0 ? S::zero() : S::load(e + a * estride + static_cast<std::size_t>(j + b) * wp + x0);
+    for (int c = c0; c < c1; ++c) {
       const std::size_t off = static_cast<std::size_t>(c) * wp + x0;
       V qv[R];
       HENAV_CCA_UNROLL
       for (int a = 0; a < R; ++a) qv[a] = S::load(q(r0 + a) + off);
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < J; ++b) HENAV_CCA_PREFETCH(k(jrow0 + j + b) + off + kCcaPrefetch * wp);
       HENAV_CCA_UNROLL
       for (int b = 0; b < J; ++b) {  // one key vector live at a time: R x J accumulators + R
         const V kv = S::load(k(jrow0 + j + b) + off);
@@ -149,21 +169,26 @@ struct CcaImpl {
     }
   }
 
-  // ---- column aggregation for R rows, channels c..c+CB, one strip of L pixels at x0:
-  // O[c][x] = sum_h' P[h'][x] V[h'][c][x] (unnormalised), written into the rows' Q slabs.
+  // ---- column aggregation for R rows, channels c..c+CB, one strip of L pixels at x0, key
+  // rows [j0, j1): O[c][x] += sum_h' P[h'][x] V[h'][c][x] (unnormalised) in the rows' Q slabs,
+  // from zero for the first chunk (same FMA sequence as one pass: bit-identical).
   template <int R, int CB>
-  void col_aggregate(int r0, int jrow0, int c, int x0, const float* e, std::size_t estride) const {
-    const int wp = p.wp, H = p.h;
+  void col_aggregate(int r0, int jrow0, int c, int x0, int j0, int j1, const float* e, std::size_t estride) const {
+    const int wp = p.wp;
     V acc[R][CB];
     HENAV_CCA_UNROLL
     for (int a = 0; a < R; ++a)
       HENAV_CCA_UNROLL
-      for (int b = 0; b < CB; ++b) acc[a][b] = S::zero();
-    for (int j = 0; j < H; ++j) {
+      for (int b = 0; b < CB; ++b)
+        acc[a][b] = j0 == 0 ? S::zero() : S::load(q(r0 + a) + static_cast<std::size_t>(c + b) * wp + x0);
+    for (int j = j0; j < j1; ++j) {
       V pv[R];
       HENAV_CCA_UNROLL
       for (int a = 0; a < R; ++a) pv[a] = S::load(e + a * estride + static_cast<std::size_t>(j) * wp + x0);
       const float* vr = v(jrow0 + j) + static_cast<std::size_t>(c) * wp + x0;
+      const float* vn = v(jrow0 + (j + kCcaPrefetch < p.h ? j + kCcaPrefetch : j)) + static_cast<std::size_t>(c) * wp + x0;
+      HENAV_CCA_UNROLL
+      for (int b = 0; b < CB; ++b) HENAV_CCA_PREFETCH(vn + static_cast<std::size_t>(b) * wp);
       HENAV_CCA_UNROLL
       for (int b = 0; b < CB; ++b) {  // one value vector live at a time
         const V vv = S::load(vr + static_cast<std::size_t>(b) * wp);
@@ -220,19 +245,23 @@ struct CcaImpl {
     constexpr int J = RS >= 8 ? (L >= 16 ? 3 : 2) : 4;
     constexpr int CB = RS >= 8 ? (L >= 16 ? 3 : 2) : 4;
     const int H = p.h, W = p.w, C = p.c, wp = p.wp;
-    const std::size_t estride = static_cast<std::size_t>(H + W) * wp;
+    const std::size_t estride = cca_energy_stride(H, W, wp);
     float* inv = tile + R * estride;
     const int jrow0 = n * H, r0 = n * H + h0;
-    // 1. column energies, strip-major: the query rows' strip stays hot across all key rows
-    for (int x0 = 0; x0 < wp; x0 += L) {
-      int j = 0;
-      for (; j + J <= H; j += J)
-        for (int sb = 0; sb < SUBS; ++sb)
-          col_energy<RS, J>(r0 + sb * RS, jrow0, j, x0, tile + sb * RS * estride, estride);
-      for (; j < H; ++j)
-        for (int sb = 0; sb < SUBS; ++sb)
-          col_energy<RS, 1>(r0 + sb * RS, jrow0, j, x0, tile + sb * RS * estride, estride);
-    }
+    // 1. column energies, strip-major, in channel chunks: a chunk of the query rows' strip
+    // (kCcaChunk channels x RS rows) stays in L1 while every key row streams past it; one pass
+    // over all channels per key group re-read the whole query strip from L2 each time.
+    for (int x0 = 0; x0 < wp; x0 += L)
+      for (int c0 = 0; c0 < C; c0 += kCcaChunk) {
+        const int c1 = c0 + kCcaChunk < C ? c0 + kCcaChunk : C;
+        int j = 0;
+        for (; j + J <= H; j += J)
+          for (int sb = 0; sb < SUBS; ++sb)
+            col_energy<RS, J>(r0 + sb * RS, jrow0, j, x0, c0, c1, tile + sb * RS * estride, estride);
+        for (; j < H; ++j)
+          for (int sb = 0; sb < SUBS; ++sb)
+            col_energy<RS, 1>(r0 + sb * RS, jrow0, j, x0, c0, c1, tile + sb * RS * estride, estride);
+      }
     // 2. centre mask, row energies and the joint softmax, per row
     for (int a = 0; a < R; ++a) {
       float* ea = tile + a * estride;
@@ -243,16 +272,19 @@ struct CcaImpl {
       for (; b < W; ++b) row_energy<1>(r0 + a, b, ea);
       softmax(ea, inv + static_cast<std::size_t>(a) * wp);
     }
-    // 3. column aggregation, strip-major (the tile's strip stays hot across all channels)
-    for (int x0 = 0; x0 < wp; x0 += L) {
-      int c = 0;
-      for (; c + CB <= C; c += CB)
-        for (int sb = 0; sb < SUBS; ++sb)
-          col_aggregate<RS, CB>(r0 + sb * RS, jrow0, c, x0, tile + sb * RS * estride, estride);
-      for (; c < C; ++c)
-        for (int sb = 0; sb < SUBS; ++sb)
-          col_aggregate<RS, 1>(r0 + sb * RS, jrow0, c, x0, tile + sb * RS * estride, estride);
-    }
+    // 3. column aggregation, strip-major, in key-row chunks (the same reuse for the
+    // probabilities' strip as the channel chunks give the queries above)
+    for (int x0 = 0; x0 < wp; x0 += L)
+      for (int j0 = 0; j0 < H; j0 += kCcaChunk) {
+        const int j1 = j0 + kCcaChunk < H ? j0 + kCcaChunk : H;
+        int c = 0;
+        for (; c + CB <= C; c += CB)
+          for (int sb = 0; sb < SUBS; ++sb)
+            col_aggregate<RS, CB>(r0 + sb * RS, jrow0, c, x0, j0, j1, tile + sb * RS * estride, estride);
+        for (; c < C; ++c)
+          for (int sb = 0; sb < SUBS; ++sb)
+            col_aggregate<RS, 1>(r0 + sb * RS, jrow0, c, x0, j0, j1, tile + sb * RS * estride, estride);
+      }
     // 4. row aggregation and normalisation, per row
     for (int a = 0; a < R; ++a) {
       const float* ea = tile + a * estride;
@@ -266,7 +298,7 @@ struct CcaImpl {
 
 template <class S>
 void cca_fused_run(const CcaProblem& p) noexcept {
-  const CcaImpl<S> impl{p, static_cast<std::size_t>(p.c) * p.wp};
+  const CcaImpl<S> impl{p, cca_slab_floats(p.c, p.wp)};
   const int threads = p.threads;
   const int rows = p.n * p.h;
   // 1. projections, rows in parallel

@@ -7,9 +7,11 @@ namespace henav::ssc::detail {
 
 // Workspace layout (floats, 64-byte aligned, wp = row width padded to a multiple of 32):
 //   xs   [n*h][c][wp]       the input, row-major per image row ("HCW"), zero padded
-//   qkv  [n*h][3][c][wp]    the projections per row; after run the Q slab of each row holds
-//                           the normalised aggregate (the query is dead by then)
-//   tile per thread: [16][h + w][wp] energies + [16][wp] softmax reciprocals
+//   qkv  [n*h][3][c][wp]    the projections per row, each slab padded to cca_slab_floats;
+//                           after run the Q slab of each row holds the normalised aggregate
+//                           (the query is dead by then)
+//   tile per thread: [16][h + w][wp] energies (rows cca_energy_stride apart) + [16][wp]
+//                    softmax reciprocals
 struct CcaProblem {
   int n = 0, c = 0, h = 0, w = 0, wp = 0;
   const float* wqkv = nullptr;  // [3c][c]
@@ -23,8 +25,24 @@ struct CcaProblem {
 
 inline constexpr int kCcaRowBlock = 16;
 
+// Padding (floats, keeps 64-byte alignment) added to the Q/K/V slabs and to the energy rows of
+// a tile. Unpadded, both strides are multiples of 64 KiB (C * wp * 4 bytes, (h + w) * wp * 4),
+// so the 16 query rows, 3 key rows and 8 energy rows a column kernel reads at once all map to
+// the same L2 set and evict each other: the column kernels ran at 16 % of peak.
+inline constexpr std::size_t kCcaPad = 64;
+
+// Floats between the Q, K and V slabs of a row (and 3x that between rows).
+inline std::size_t cca_slab_floats(int c, int wp) {
+  return static_cast<std::size_t>(c) * static_cast<std::size_t>(wp) + kCcaPad;
+}
+
+// Floats between the energy rows of one tile.
+inline std::size_t cca_energy_stride(int h, int w, int wp) {
+  return static_cast<std::size_t>(h + w) * static_cast<std::size_t>(wp) + kCcaPad;
+}
+
 inline std::size_t cca_tile_floats(int h, int w, int wp) {
-  return static_cast<std::size_t>(kCcaRowBlock) * (static_cast<std::size_t>(h + w) + 1) * wp;
+  return static_cast<std::size_t>(kCcaRowBlock) * (cca_energy_stride(h, w, wp) + static_cast<std::size_t>(wp));
 }
 
 void cca_f32_avx512_fused(const CcaProblem& p) noexcept;

@@ -1,8 +1,15 @@
 #pragma once
-// Internal: a 64-byte-aligned std::vector for packed weights (the kernels use aligned loads).
+// Internal: a 64-byte-aligned std::vector for packed weights and kernel workspaces (the kernels
+// use aligned loads). Blocks of 2 MiB or more are 2 MiB aligned and advised for transparent
+// huge pages before first touch: the column passes of criss-cross attention step ~400 KB per
+// row, a new 4 KiB page (and TLB miss) on almost every load otherwise.
 #include <cstddef>
 #include <new>
 #include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace henav::ssc::detail {
 
@@ -16,10 +23,17 @@ struct AlignedAllocator {
   struct rebind {
     using other = AlignedAllocator<U, A>;
   };
+  static constexpr std::size_t kHuge = std::size_t{2} << 20;
+  static std::size_t alignment(std::size_t n) noexcept { return n * sizeof(T) >= kHuge ? kHuge : A; }
   T* allocate(std::size_t n) {
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{A}));
+    const std::size_t bytes = n * sizeof(T), align = alignment(n);
+    void* p = ::operator new(bytes, std::align_val_t{align});
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    if (align == kHuge) (void)madvise(p, bytes / kHuge * kHuge, MADV_HUGEPAGE);  // advisory
+#endif
+    return static_cast<T*>(p);
   }
-  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, std::align_val_t{A}); }
+  void deallocate(T* p, std::size_t n) noexcept { ::operator delete(p, std::align_val_t{alignment(n)}); }
   friend bool operator==(const AlignedAllocator&, const AlignedAllocator&) noexcept { return true; }
   friend bool operator!=(const AlignedAllocator&, const AlignedAllocator&) noexcept { return false; }
 };
