@@ -11,28 +11,61 @@
 namespace henav::ssc::detail {
 namespace {
 
-template <int P>
-void tile32(const float* wt, const float* bias, int cin, int opad, const float* xg, int o0,
-            float* logits) noexcept {
-  __m512 acc[P][2];
-  const __m512 b0 = _mm512_load_ps(bias + o0), b1 = _mm512_load_ps(bias + o0 + 16);
-  for (int p = 0; p < P; ++p) {
-    acc[p][0] = b0;
-    acc[p][1] = b1;
+#if defined(__clang__)
+#define HENAV_HEAD_UNROLL _Pragma("clang loop unroll(full)")
+#elif defined(__GNUC__)
+#define HENAV_HEAD_UNROLL _Pragma("GCC unroll 16")
+#else
+#define HENAV_HEAD_UNROLL
+#endif
+
+// NV vectors of 16 outputs x P cells. 4 x 6 (the main tile) loads 4 weight vectors and 6
+// broadcasts per 24 FMAs; the older 2 x 12 tile needed 14 loads for the same 24 (measured
+// 54 % of peak).
+template <int NV, int P>
+void tile(const float* wt, const float* bias, int cin, int opad, const float* xg, int o0, float* logits) noexcept {
+  __m512 acc[P][NV];
+  HENAV_HEAD_UNROLL
+  for (int v = 0; v < NV; ++v) {
+    const __m512 b = _mm512_load_ps(bias + o0 + 16 * v);
+    HENAV_HEAD_UNROLL
+    for (int p = 0; p < P; ++p) acc[p][v] = b;
   }
   for (int ci = 0; ci < cin; ++ci) {
     const float* w = wt + static_cast<std::size_t>(ci) * opad + o0;
-    const __m512 w0 = _mm512_load_ps(w), w1 = _mm512_load_ps(w + 16);
+    __m512 wv[NV];
+    HENAV_HEAD_UNROLL
+    for (int v = 0; v < NV; ++v) wv[v] = _mm512_load_ps(w + 16 * v);
+    HENAV_HEAD_UNROLL
     for (int p = 0; p < P; ++p) {
       const __m512 xv = _mm512_set1_ps(xg[static_cast<std::size_t>(p) * cin + ci]);
-      acc[p][0] = _mm512_fmadd_ps(w0, xv, acc[p][0]);
-      acc[p][1] = _mm512_fmadd_ps(w1, xv, acc[p][1]);
+      HENAV_HEAD_UNROLL
+      for (int v = 0; v < NV; ++v) acc[p][v] = _mm512_fmadd_ps(wv[v], xv, acc[p][v]);
     }
   }
-  for (int p = 0; p < P; ++p) {
-    _mm512_storeu_ps(logits + static_cast<std::size_t>(p) * opad + o0, acc[p][0]);
-    _mm512_storeu_ps(logits + static_cast<std::size_t>(p) * opad + o0 + 16, acc[p][1]);
+  HENAV_HEAD_UNROLL
+  for (int p = 0; p < P; ++p)
+    HENAV_HEAD_UNROLL
+    for (int v = 0; v < NV; ++v) _mm512_storeu_ps(logits + static_cast<std::size_t>(p) * opad + o0 + 16 * v, acc[p][v]);
+}
+
+template <int NV, int P>
+void cells(const float* wt, const float* bias, int cin, int opad, const float* xg, int pixels, int o0,
+           float* logits) noexcept {
+  int p = 0;
+  const auto at = [&](int q) { return xg + static_cast<std::size_t>(q) * cin; };
+  const auto out = [&](int q) { return logits + static_cast<std::size_t>(q) * opad; };
+  for (; p + P <= pixels; p += P) tile<NV, P>(wt, bias, cin, opad, at(p), o0, out(p));
+  // tails of 4 and 2 cells: single cells run at a sixth of the FMA rate
+  if (p + 4 <= pixels) {
+    tile<NV, 4>(wt, bias, cin, opad, at(p), o0, out(p));
+    p += 4;
   }
+  if (p + 2 <= pixels) {
+    tile<NV, 2>(wt, bias, cin, opad, at(p), o0, out(p));
+    p += 2;
+  }
+  for (; p < pixels; ++p) tile<NV, 1>(wt, bias, cin, opad, at(p), o0, out(p));
 }
 
 }  // namespace
@@ -40,18 +73,9 @@ void tile32(const float* wt, const float* bias, int cin, int opad, const float* 
 // opad % 32 == 0; wt [cin][opad], bias [opad] 64-byte aligned; xg [pixels][cin]; logits [pixels][opad].
 void head_logits_f32_avx512(const float* wt, const float* bias, int cin, int opad, const float* xg, int pixels,
                             float* logits) noexcept {
-  for (int o0 = 0; o0 < opad; o0 += 32) {
-    int p = 0;
-    for (; p + 12 <= pixels; p += 12)
-      tile32<12>(wt, bias, cin, opad, xg + static_cast<std::size_t>(p) * cin, o0,
-                 logits + static_cast<std::size_t>(p) * opad);
-    for (; p + 4 <= pixels; p += 4)
-      tile32<4>(wt, bias, cin, opad, xg + static_cast<std::size_t>(p) * cin, o0,
-                logits + static_cast<std::size_t>(p) * opad);
-    for (; p < pixels; ++p)
-      tile32<1>(wt, bias, cin, opad, xg + static_cast<std::size_t>(p) * cin, o0,
-                logits + static_cast<std::size_t>(p) * opad);
-  }
+  int o0 = 0;
+  for (; o0 + 64 <= opad; o0 += 64) cells<4, 6>(wt, bias, cin, opad, xg, pixels, o0, logits);
+  if (o0 < opad) cells<2, 12>(wt, bias, cin, opad, xg, pixels, o0, logits);
 }
 
 // Checked argmax of one cell, 16 z per vector (depth % 16 == 0): labels[z] = the first class
