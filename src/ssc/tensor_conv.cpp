@@ -222,7 +222,17 @@ void ConvCore::prepare(const char* op, bool three_d, const Context& ctx, const T
       // Small maps: at least one work item per thread.
       const std::int64_t total = std::int64_t{(out.shape().h + m - 1) / m} * ((out.shape().w + m - 1) / m);
       tiles = static_cast<int>(std::max<std::int64_t>(1, std::min<std::int64_t>(tiles, (total + ctx.threads - 1) / ctx.threads)));
+      // Deep layers on small maps (the decoder's first convs: U is 38-75 MiB, the tiles a
+      // few MiB): one run over all tiles, output channels shared between the threads, so U
+      // streams from memory once instead of once per tile run.
+      int osplit = 1;
+      const std::int64_t u_bytes = std::int64_t{m + 2} * (m + 2) * cbi * cbo * kChannelBlock * kChannelBlock * 4;
+      if (u_bytes > per_tile * total && ctx.threads > 1 && cbo >= 2 * ctx.threads) {
+        tiles = static_cast<int>(total);
+        osplit = ctx.threads;
+      }
       p_.winograd_tiles = tiles;
+      p_.winograd_osplit = osplit;
       p_.winograd = winograd_.data();
       p_.winograd_zero_bias = winograd_zero_.data();
       const std::size_t need = static_cast<std::size_t>(ctx.threads) * static_cast<std::size_t>((m + 2) * (m + 2)) *

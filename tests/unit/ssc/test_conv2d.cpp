@@ -277,6 +277,9 @@ TEST(Conv2dWinograd, MatchesReference) {
     cases.push_back({"pad2_16to32_9x10", 1, 16, 32, 9, 10, 2, a});
     cases.push_back({"pad0_33to17_3x5", 1, 33, 17, 3, 5, 0, a});
     cases.push_back({"odd_48to20_23x37", 1, 48, 20, 23, 37, 1, a});
+    // deep layers on small maps: U outweighs the tiles, so 2 threads split the output channels
+    cases.push_back({"deep_small_128to96_8x9", 1, 128, 96, 8, 9, 1, a});
+    cases.push_back({"deep_small_batch2_64to80_6x7", 2, 64, 80, 6, 7, 1, a});
   }
   const auto acts = {Activation::none(), Activation::relu(), Activation::leaky_relu(0.01f)};
   for (const Case& c : cases) {

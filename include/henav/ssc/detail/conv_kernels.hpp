@@ -28,6 +28,10 @@ struct ConvProblem {
   const float* winograd_zero_bias = nullptr;
   float* workspace = nullptr;
   int winograd_tiles = 0;
+  // Work items per tile run that split the output channels between them (1: none). Used when
+  // U is larger than all of an image's transformed tiles: each item then streams only its
+  // share of U instead of all of it.
+  int winograd_osplit = 1;
 
   int taps() const noexcept { return kd * kh * kw; }
   Shape output_shape(const Shape& in) const noexcept {

@@ -235,7 +235,8 @@ void run(const ConvProblem& p, const TensorView& in, const TensorView& out, int 
   const std::int64_t per_image = std::int64_t{th} * tw;
   const int tiles = p.winograd_tiles;
   const std::int64_t chunks = (per_image + tiles - 1) / tiles;
-  const std::int64_t items = chunks * is.n;
+  const int osplit = std::max(1, p.winograd_osplit);
+  const std::int64_t items = chunks * is.n * osplit;
   const std::int64_t vp = std::int64_t{cbi} * tiles * kB;  // floats between positions in V
   const std::int64_t mp = std::int64_t{cbo} * tiles * kB;  // ... in M
   const std::int64_t ws = thread_floats(M, cbi, cbo, tiles);
@@ -244,7 +245,12 @@ void run(const ConvProblem& p, const TensorView& in, const TensorView& out, int 
   const std::int64_t per_icb = std::int64_t{kB} * kB * kMaxOb * static_cast<std::int64_t>(sizeof(float));
   const int icb_chunk = static_cast<int>(std::max<std::int64_t>(1, (256 * 1024) / per_icb));
 
-  auto work = [&](std::int64_t it, float* wsp) {
+  auto work = [&](std::int64_t item, float* wsp) {
+    // item = (image, tile run, output share); the shares of one run are adjacent items
+    const int share = static_cast<int>(item % osplit);
+    const std::int64_t it = item / osplit;
+    const int g0 = static_cast<int>(std::int64_t{groups} * share / osplit);
+    const int g1 = static_cast<int>(std::int64_t{groups} * (share + 1) / osplit);
     const int n = static_cast<int>(it / chunks);
     const std::int64_t t0 = (it % chunks) * tiles;
     const int nt = static_cast<int>(std::min<std::int64_t>(tiles, per_image - t0));
@@ -283,13 +289,13 @@ void run(const ConvProblem& p, const TensorView& in, const TensorView& out, int 
       g.in = Vb + pos * vp;
       g.out = Mb + pos * mp;
       g.w = p.winograd + std::int64_t{pos} * cbo * cbi * kB * kB;
-      for (int grp = 0; grp < groups; ++grp) {
+      for (int grp = g0; grp < g1; ++grp) {
         const int ob0 = grp * kMaxOb;
         conv_direct::gemm_row<T>(g, 0, ob0, std::min(kMaxOb, cbo - ob0), 0, nt, icb_chunk);
       }
     }
     // 3. output transform
-    for (int cb = 0; cb < cbo; ++cb) {
+    for (int cb = g0 * kMaxOb; cb < std::min(cbo, g1 * kMaxOb); ++cb) {
       float* out_c = out.data() + n * out.nstride() + cb * out.cstride();
       const float* bias = p.packed_bias + cb * kB;
       for (int t = 0; t < nt; ++t) {
