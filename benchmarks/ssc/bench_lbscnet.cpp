@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -166,9 +167,11 @@ int profile(const char* weights, const char* scene, int threads, int reps) {
   run_frame(net, s);
   std::vector<std::vector<double>> ms;
   std::vector<std::string> names;
-  std::vector<double> totals;
+  std::vector<double> totals, cpu;
   for (int r = 0; r < reps; ++r) {
+    const std::clock_t c0 = std::clock();  // process CPU time: all threads
     run_frame(net, s);
+    cpu.push_back(1e3 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
     const auto& t = net.op_timings();
     if (names.empty())
       for (const auto& o : t) names.emplace_back(o.op);
@@ -180,9 +183,10 @@ int profile(const char* weights, const char* scene, int threads, int reps) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  std::printf("%s, %d threads, %d frames: median total %.2f ms; arena %.1f MiB, dense %.2f GMAC\n",
+  std::printf("%s, %d threads, %d frames: median total %.2f ms; arena %.1f MiB, dense %.2f GMAC; "
+              "median CPU %.1f ms per frame (%.2f threads busy)\n",
               net.config().name.c_str(), threads, reps, median(totals), static_cast<double>(net.arena_bytes()) / 1048576.0,
-              static_cast<double>(net.dense_macs()) * 1e-9);
+              static_cast<double>(net.dense_macs()) * 1e-9, median(cpu), median(cpu) / median(totals));
   for (std::size_t i = 0; i < names.size(); ++i) std::printf("  %-20s %8.3f ms\n", names[i].c_str(), median(ms[i]));
   return 0;
 }
