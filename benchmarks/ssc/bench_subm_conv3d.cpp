@@ -57,7 +57,7 @@ void BM_SubmConv3d(benchmark::State& state) {
   state.counters["nbrs"] = pairs / static_cast<double>(cs->size());
   state.counters["FLOPS"] = benchmark::Counter(2.0 * pairs * c * c * static_cast<double>(state.iterations()),
                                                benchmark::Counter::kIsRate);
-  state.SetLabel(reference ? "subm_conv3d_f32_ref" : "subm_conv3d_f32_gemm(eigen)");
+  state.SetLabel(conv.variant());
 }
 BENCHMARK(BM_SubmConv3d)
     ->ArgNames({"C", "T", "occ_permille", "ref"})
