@@ -1,6 +1,8 @@
 // Default BEV projection: rows are grouped by BEV cell at prepare time (counting sort, stable, so
-// max order is row order), then each used column's max over its rows is computed contiguously in
-// channel space and written out as one strided store per channel.
+// max order is row order). Per map line (b, y), each used column's max over its rows is computed
+// contiguously in channel space into a [x][channel] buffer (zero for empty columns), and the
+// line is then written once per channel plane, sequentially. (One strided store per channel and
+// cell, into a zeroed map, took ~70 % of the op in read-for-ownership misses.)
 #include <algorithm>
 #include <cstring>
 #include <string>
@@ -48,10 +50,16 @@ void BevProjection::prepare(const Context& ctx, const std::shared_ptr<const Coor
     count[c + 1] += count[c];
   }
   cell_begin_.push_back(static_cast<std::int32_t>(n));
+  const std::size_t lines = static_cast<std::size_t>(e.batch) * static_cast<std::size_t>(e.y);
+  line_begin_.assign(lines + 1, 0);
+  for (std::size_t u = 0, l = 0; l <= lines; ++l) {  // used cells are ascending, so lines are contiguous
+    while (u < used_cells_.size() && static_cast<std::size_t>(used_cells_[u]) / static_cast<std::size_t>(e.x) < l) ++u;
+    line_begin_[l] = static_cast<std::int32_t>(u);
+  }
   order_.resize(n);
   for (std::size_t r = 0; r < n; ++r) order_[static_cast<std::size_t>(count[static_cast<std::size_t>(cell_[r])]++)] = static_cast<std::int32_t>(r);
   threads_ = std::max(1, ctx.threads);
-  column_.assign(static_cast<std::size_t>(params_.channels) * static_cast<std::size_t>(threads_), 0.0f);
+  line_.assign(static_cast<std::size_t>(params_.channels) * static_cast<std::size_t>(e.x) * static_cast<std::size_t>(threads_), 0.0f);
 }
 
 void BevProjection::bind(const float* features, float* output) noexcept {
@@ -67,37 +75,37 @@ void BevProjection::run() noexcept {
     return;
   }
   const GridExtent& e = coords_->extent();
-  const std::size_t hw = static_cast<std::size_t>(e.y) * e.x;
-  const std::int64_t planes = static_cast<std::int64_t>(e.batch) * ch;
-  const std::int64_t used = static_cast<std::int64_t>(used_cells_.size());
+  const std::size_t X = static_cast<std::size_t>(e.x), hw = static_cast<std::size_t>(e.y) * X;
+  const std::int64_t lines = static_cast<std::int64_t>(e.batch) * e.y;
   const int threads = threads_;
-  // Threads split the zero fill by planes and the used cells into contiguous ranges (each cell
-  // writes only its own outputs, so the result does not depend on the split).
+  // Threads take contiguous ranges of lines; each line writes only its own outputs, so the
+  // result does not depend on the split.
 #if defined(HENAV_HAVE_OPENMP)
-#pragma omp parallel num_threads(threads) if (threads > 1)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
-  {
-#if defined(HENAV_HAVE_OPENMP)
-#pragma omp for schedule(static)
-#endif
-    for (std::int64_t pl = 0; pl < planes; ++pl)
-      std::memset(out_ + static_cast<std::size_t>(pl) * hw, 0, hw * sizeof(float));
-    float* col = column_.data() + static_cast<std::size_t>(detail::thread_id()) * static_cast<std::size_t>(ch);
-#if defined(HENAV_HAVE_OPENMP)
-#pragma omp for schedule(static)
-#endif
-    for (std::int64_t u = 0; u < used; ++u) {
+  for (std::int64_t l = 0; l < lines; ++l) {
+    float* buf = line_.data() + static_cast<std::size_t>(detail::thread_id()) * X * static_cast<std::size_t>(ch);
+    const std::int32_t u0 = line_begin_[static_cast<std::size_t>(l)], u1 = line_begin_[static_cast<std::size_t>(l) + 1];
+    const std::size_t b = static_cast<std::size_t>(l) / static_cast<std::size_t>(e.y), y = static_cast<std::size_t>(l) % static_cast<std::size_t>(e.y);
+    float* dst = out_ + b * static_cast<std::size_t>(ch) * hw + y * X;
+    if (u0 == u1) {  // an empty line
+      for (int c = 0; c < ch; ++c) std::memset(dst + static_cast<std::size_t>(c) * hw, 0, X * sizeof(float));
+      continue;
+    }
+    std::memset(buf, 0, X * static_cast<std::size_t>(ch) * sizeof(float));
+    for (std::int32_t u = u0; u < u1; ++u) {
       const std::int32_t* rows = order_.data() + cell_begin_[static_cast<std::size_t>(u)];
       const std::int32_t cnt = cell_begin_[static_cast<std::size_t>(u) + 1] - cell_begin_[static_cast<std::size_t>(u)];
+      float* col = buf + static_cast<std::size_t>(used_cells_[static_cast<std::size_t>(u)]) % X * static_cast<std::size_t>(ch);
       std::memcpy(col, in_ + static_cast<std::size_t>(rows[0]) * ch, sizeof(float) * static_cast<std::size_t>(ch));
       for (std::int32_t j = 1; j < cnt; ++j) {
         const float* f = in_ + static_cast<std::size_t>(rows[j]) * ch;
         for (int c = 0; c < ch; ++c) col[c] = std::max(col[c], f[c]);
       }
-      const std::size_t cell = static_cast<std::size_t>(used_cells_[static_cast<std::size_t>(u)]);
-      const std::size_t b = cell / hw, yx = cell % hw;
-      float* dst = out_ + b * static_cast<std::size_t>(ch) * hw + yx;
-      for (int c = 0; c < ch; ++c) dst[static_cast<std::size_t>(c) * hw] = col[c];
+    }
+    for (int c = 0; c < ch; ++c) {
+      float* d = dst + static_cast<std::size_t>(c) * hw;
+      for (std::size_t x = 0; x < X; ++x) d[x] = buf[x * static_cast<std::size_t>(ch) + static_cast<std::size_t>(c)];
     }
   }
   (void)threads;

@@ -90,3 +90,41 @@ TEST(BevProjection, MatchesNaiveOnRandomSets) {
         ASSERT_EQ(b[(static_cast<std::size_t>(c) * e.y + y) * e.x + x], expect);
       }
 }
+
+// Two batches, whole empty map lines (y) in both, and one op reused for a second, different
+// coordinate set (the line buffers and line index are rebuilt by prepare): the fast path
+// equals the reference for 1-3 threads.
+TEST(BevProjection, BatchesEmptyLinesAndReuse) {
+  std::mt19937 rng(test_seed() + 1);
+  SCOPED_TRACE("seed " + std::to_string(test_seed()));
+  const GridExtent e{2, 13, 10, 5};
+  std::normal_distribution<float> nd;
+  const int ch = 33;
+  BevProjection bev(BevProjectionParams{ch});
+  for (int round = 0; round < 2; ++round) {
+    std::vector<Coord> coords;
+    std::bernoulli_distribution on(round == 0 ? 0.2 : 0.05);
+    for (int b = 0; b < e.batch; ++b)
+      for (int y = 0; y < e.y; ++y) {
+        if (y % 3 == round) continue;  // empty lines
+        for (int x = 0; x < e.x; ++x)
+          for (int z = 0; z < e.z; ++z)
+            if (on(rng)) coords.push_back({b, x, y, z});
+      }
+    std::shuffle(coords.begin(), coords.end(), rng);
+    const auto cs = CoordSet::create(e, coords);
+    std::vector<float> f(coords.size() * ch);
+    for (float& v : f) v = nd(rng);
+    const auto ref = project(cs, f, ch, true);
+    for (int threads : {1, 2, 3}) {
+      SCOPED_TRACE("round " + std::to_string(round) + " threads " + std::to_string(threads));
+      Context ctx;
+      ctx.threads = threads;
+      bev.prepare(ctx, cs);
+      std::vector<float> out(bev.output_size(), 123.0f);
+      bev.bind(f.data(), out.data());
+      bev.run();
+      EXPECT_EQ(out, ref);
+    }
+  }
+}

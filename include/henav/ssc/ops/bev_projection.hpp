@@ -40,7 +40,8 @@ class HENAV_API BevProjection {
   std::vector<std::int32_t> order_;  // rows grouped by cell (counting sort), cells ascending
   std::vector<std::int32_t> cell_begin_;  // per used cell
   std::vector<std::int32_t> used_cells_;
-  std::vector<float> column_;        // one column's max over channels, per thread
+  std::vector<std::int32_t> line_begin_;  // per (b, y) line of the map: its first used cell
+  std::vector<float> line_;          // one line's maxima [x][channel], per thread
   int threads_ = 1;                  // ctx.threads: used cells and planes are split across them
   const float* in_ = nullptr;
   float* out_ = nullptr;
