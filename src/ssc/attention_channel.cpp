@@ -64,18 +64,38 @@ void ChannelAttention::run() const noexcept {
   const std::int64_t ws = t_.wstride();
   const std::int64_t items = std::int64_t{s.n} * C;
   const int threads = threads_;
-  // 1. Global average pool, per (n, c).
+  // 1. Global average pool, per (n, c). Blocked tensors are summed a channel block at a time,
+  // 16 lanes per pixel (per channel, the sum runs over the pixels in the same order, so the
+  // result is the same); one channel at a time fetched every cache line 16 times.
+  if (is_blocked(t_.layout())) {
+    const int cbs = t_.channel_blocks();
+    const std::int64_t blocks = std::int64_t{s.n} * cbs, hw = std::int64_t{H} * W;
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && blocks > 1)
+#endif
+    for (std::int64_t ib = 0; ib < blocks; ++ib) {
+      const int n = static_cast<int>(ib / cbs), cb = static_cast<int>(ib % cbs);
+      const float* p = t_.data() + t_.offset(n, cb * kChannelBlock, 0, 0, 0);
+      double acc[kChannelBlock] = {};
+      for (std::int64_t i = 0; i < hw; ++i)
+        for (int l = 0; l < kChannelBlock; ++l) acc[l] += p[i * kChannelBlock + l];
+      for (int l = 0; l < kChannelBlock && cb * kChannelBlock + l < C; ++l)
+        pooled_[static_cast<std::size_t>(n) * C + static_cast<std::size_t>(cb * kChannelBlock + l)] =
+            acc[l] / (static_cast<double>(H) * W);
+    }
+  } else {
 #if defined(HENAV_HAVE_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && items > 1)
 #endif
-  for (std::int64_t i = 0; i < items; ++i) {
-    const int n = static_cast<int>(i / C), c = static_cast<int>(i % C);
-    double acc = 0;
-    for (int h = 0; h < H; ++h) {
-      const float* row = t_.data() + t_.offset(n, c, 0, h, 0);
-      for (int w = 0; w < W; ++w) acc += row[w * ws];
+    for (std::int64_t i = 0; i < items; ++i) {
+      const int n = static_cast<int>(i / C), c = static_cast<int>(i % C);
+      double acc = 0;
+      for (int h = 0; h < H; ++h) {
+        const float* row = t_.data() + t_.offset(n, c, 0, h, 0);
+        for (int w = 0; w < W; ++w) acc += row[w * ws];
+      }
+      pooled_[i] = acc / (static_cast<double>(H) * W);
     }
-    pooled_[i] = acc / (static_cast<double>(H) * W);
   }
   // 2. sigmoid(W pooled + b).
   for (int n = 0; n < s.n; ++n)

@@ -1,4 +1,5 @@
 // ScbFusion: adapters (Conv2d), channel gates (ChannelAttention), weighted sum, CCA.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 
@@ -113,6 +114,31 @@ void ScbFusion::run() const noexcept {
   const std::int64_t ws = bev_.wstride();
   const int threads = threads_;
   // F = bev * w_bev + s' * w_sem + g' * w_com; F's blocked padding stays zero from prepare.
+  const bool blocked = is_blocked(bev_.layout()) && is_blocked(s_.layout()) && is_blocked(g_.layout()) &&
+                       is_blocked(f_.layout());
+  if (blocked) {  // a channel block at a time, 16 lanes per pixel (one line fetch, not 16)
+    const int cbs = bev_.channel_blocks();
+    const std::int64_t blocks = std::int64_t{s.n} * cbs, hw = std::int64_t{H} * W;
+#if defined(HENAV_HAVE_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && blocks > 1)
+#endif
+    for (std::int64_t ib = 0; ib < blocks; ++ib) {
+      const int n = static_cast<int>(ib / cbs), c0 = static_cast<int>(ib % cbs) * kChannelBlock;
+      const int lanes = std::min(kChannelBlock, C - c0);
+      const std::int64_t g0 = std::int64_t{n} * C + c0;
+      const float* pb = bev_.data() + bev_.offset(n, c0, 0, 0, 0);
+      const float* ps = s_.data() + s_.offset(n, c0, 0, 0, 0);
+      const float* pg = g_.data() + g_.offset(n, c0, 0, 0, 0);
+      float* pf = f_.data() + f_.offset(n, c0, 0, 0, 0);
+      for (std::int64_t i = 0; i < hw; ++i)
+        for (int l = 0; l < lanes; ++l) {
+          const std::int64_t k = i * kChannelBlock + l;
+          pf[k] = pb[k] * gb[g0 + l] + ps[k] * gs[g0 + l] + pg[k] * gg[g0 + l];
+        }
+    }
+    cca_.run();
+    return;
+  }
 #if defined(HENAV_HAVE_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && items > 1)
 #endif
