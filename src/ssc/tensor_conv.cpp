@@ -454,12 +454,14 @@ void Conv3dBinaryInput::run() const noexcept {
       m[wi] = bits;
     }
   }
-  // 2. Per output row: start from the bias, add each occupied tap's weight vector.
+  // 2. Per output row: start from the bias, add each occupied tap's weight vector. Rows are
+  // dealt out in small interleaved chunks: occupancy clusters in z (the floor), so contiguous
+  // halves gave one thread most of the work (2 threads were 1.27x faster than one).
   const std::int64_t orows = std::int64_t{os.n} * os.d * os.h;
   const ActivationKind act = params_.activation.kind;
   const float slope = params_.activation.slope;
 #if defined(HENAV_HAVE_OPENMP)
-#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#pragma omp parallel for schedule(static, 8) num_threads(threads) if (threads > 1)
 #endif
   for (std::int64_t r = 0; r < orows; ++r) {
     const int oy = static_cast<int>(r % os.h), oz = static_cast<int>(r / os.h % os.d),
