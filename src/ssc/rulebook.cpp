@@ -150,6 +150,14 @@ Rulebook build_rulebook(const CoordSet& cs, const RulebookGeometry& g, RulebookA
       }
     }
   }
+  for (int k = 0; k < kv && rb.outputs_ascending_; ++k) {
+    const std::int32_t* out = rb.out_rows(k);
+    for (std::int64_t i = 1; i < rb.pair_count(k); ++i)
+      if (out[i] < out[i - 1]) {
+        rb.outputs_ascending_ = false;
+        break;
+      }
+  }
   return rb;
 }
 

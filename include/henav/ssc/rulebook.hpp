@@ -57,6 +57,9 @@ class HENAV_API Rulebook {
   // Largest pair count over the non-centre offsets (sizes the gather buffers).
   std::int64_t max_noncentre_pairs() const noexcept { return max_noncentre_; }
   RulebookAlgorithm algorithm() const noexcept { return algorithm_; }
+  // Whether every offset's output rows are ascending (true when the coordinate set's rows are in
+  // key order, as LBSCNet's are): kernels may then split the outputs by row range.
+  bool outputs_ascending() const noexcept { return outputs_ascending_; }
 
  private:
   friend HENAV_API Rulebook build_rulebook(const CoordSet&, const RulebookGeometry&,
@@ -65,6 +68,7 @@ class HENAV_API Rulebook {
   std::int64_t output_rows_ = 0;
   std::int64_t max_noncentre_ = 0;
   RulebookAlgorithm algorithm_ = RulebookAlgorithm::SymmetricInputCentric;
+  bool outputs_ascending_ = true;
   std::vector<std::int64_t> begin_;  // kernel_volume + 1
   std::vector<std::int32_t> in_, out_;
 };

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <tuple>
 #include <cmath>
 #include <cstdlib>
 #include <random>
@@ -256,6 +257,57 @@ TEST(SubmConv3d, Avx512KernelMatchesReference) {
       double err = 0;
       for (std::size_t i = 0; i < got.size(); ++i) err = std::max(err, static_cast<double>(std::fabs(got[i] - want[i])));
       EXPECT_LE(err, 1e-4) << io.first << " -> " << io.second << " threads " << ctx.threads;
+    }
+  }
+}
+
+// Rows in key order (as LBSCNet's coordinate sets are) give rulebooks whose outputs ascend per
+// offset; the AVX-512 kernel then splits the outputs by row range with no barriers. Shuffled rows
+// keep the per-offset split. Both equal the 1-thread result bit for bit (the offsets add in the
+// same order per output) and match the oracle.
+TEST(SubmConv3d, Avx512RowSplitOnSortedRows) {
+  if (detect_isa() != Isa::Avx512) GTEST_SKIP() << "no AVX-512";
+  const unsigned seed = test_seed();
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed + 11);
+  const GridExtent e{2, 17, 14, 9};
+  const auto shuffled = random_set(rng, e, 0.1);
+  std::vector<Coord> coords;
+  for (std::int64_t r = 0; r < shuffled->size(); ++r) coords.push_back(shuffled->coord(r));
+  std::sort(coords.begin(), coords.end(), [](const Coord& a, const Coord& b) {
+    return std::tie(a.b, a.x, a.y, a.z) < std::tie(b.b, b.x, b.y, b.z);
+  });
+  const auto sorted = CoordSet::create(e, coords);
+  SubmConv3dParams p;
+  p.in_channels = 24;
+  p.out_channels = 32;
+  p.has_bias = true;
+  p.activation = SubmActivation::LeakyRelu;
+  const auto w = uniform(rng, static_cast<std::size_t>(27 * p.in_channels * p.out_channels), -0.2f, 0.2f);
+  const auto b = uniform(rng, static_cast<std::size_t>(p.out_channels), -0.1f, 0.1f);
+  const auto x = uniform(rng, static_cast<std::size_t>(sorted->size() * p.in_channels), -1.0f, 1.0f);
+  for (const auto& cs : {sorted, shuffled}) {
+    const bool is_sorted = cs == sorted;
+    SCOPED_TRACE(is_sorted ? "sorted rows" : "shuffled rows");
+    std::vector<float> want(static_cast<std::size_t>(cs->size() * p.out_channels)), one(want.size());
+    for (int threads : {0, 1, 2, 3}) {  // 0: the oracle
+      Context ctx;
+      ctx.force_reference = threads == 0;
+      ctx.threads = std::max(1, threads);
+      RulebookCache cache;
+      SubmConv3d conv(p, w.data(), b.data());
+      conv.prepare(ctx, cache, cs);
+      if (threads == 1) {
+        EXPECT_EQ(conv.rulebook()->outputs_ascending(), is_sorted);
+      }
+      std::vector<float> got(want.size());
+      conv.bind(x.data(), threads == 0 ? want.data() : threads == 1 ? one.data() : got.data());
+      conv.run();
+      if (threads < 2) continue;
+      EXPECT_EQ(got, one) << "threads " << threads;
+      double err = 0;
+      for (std::size_t i = 0; i < got.size(); ++i) err = std::max(err, static_cast<double>(std::fabs(got[i] - want[i])));
+      EXPECT_LE(err, 1e-4) << "threads " << threads;
     }
   }
 }

@@ -84,6 +84,28 @@ void range(std::int64_t n, int tid, int nt, std::int64_t& b, std::int64_t& e) {
   e = n * (tid + 1) / nt;
 }
 
+// Bias, residual and activation over rows [r0, r1).
+void finish_rows(const SubmConvArgs& a, std::int64_t r0, std::int64_t r1) noexcept {
+  if (!a.bias && !a.residual && a.activation == 0) return;
+  const int cout = a.cout;
+  const __m512 zero = _mm512_setzero_ps(), slope = _mm512_set1_ps(a.negative_slope);
+  for (std::int64_t r = r0; r < r1; ++r) {
+    float* y = a.output + r * cout;
+    for (int o = 0; o < cout; o += 16) {
+      __m512 v = _mm512_loadu_ps(y + o);
+      if (a.bias) v = _mm512_add_ps(v, _mm512_loadu_ps(a.bias + o));
+      if (a.residual) v = _mm512_add_ps(v, _mm512_loadu_ps(a.residual + r * cout + o));
+      if (a.activation == 1) v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(v, zero, _CMP_GT_OQ), v);  // max_ps trips a GCC 12 warning
+      if (a.activation == 2) {
+        const __mmask16 neg = _mm512_cmp_ps_mask(v, zero, _CMP_LE_OQ);
+        v = _mm512_mask_mul_ps(v, neg, v, slope);
+      }
+      _mm512_storeu_ps(y + o, v);
+    }
+  }
+}
+
+// Each offset's pairs split across threads, a barrier between offsets (any rulebook).
 void body(const SubmConvArgs& a, int tid, int nt) noexcept {
   const Rulebook& rb = *a.rulebook;
   const int cout = a.cout, centre = rb.centre();
@@ -108,22 +130,29 @@ void body(const SubmConvArgs& a, int tid, int nt) noexcept {
 #pragma omp barrier
   }
 #endif
-  if (!a.bias && !a.residual && a.activation == 0) return;
-  const __m512 zero = _mm512_setzero_ps(), slope = _mm512_set1_ps(a.negative_slope);
-  for (std::int64_t r = r0; r < r1; ++r) {
-    float* y = a.output + r * cout;
-    for (int o = 0; o < cout; o += 16) {
-      __m512 v = _mm512_loadu_ps(y + o);
-      if (a.bias) v = _mm512_add_ps(v, _mm512_loadu_ps(a.bias + o));
-      if (a.residual) v = _mm512_add_ps(v, _mm512_loadu_ps(a.residual + r * cout + o));
-      if (a.activation == 1) v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(v, zero, _CMP_GT_OQ), v);  // max_ps trips a GCC 12 warning
-      if (a.activation == 2) {
-        const __mmask16 neg = _mm512_cmp_ps_mask(v, zero, _CMP_LE_OQ);
-        v = _mm512_mask_mul_ps(v, neg, v, slope);
-      }
-      _mm512_storeu_ps(y + o, v);
-    }
+  finish_rows(a, r0, r1);
+}
+
+// Rulebooks with ascending output rows per offset: each thread owns a range of output rows and
+// takes, per offset, the pairs that write into it (binary search), so no barriers are needed
+// (27 per conv before; with sleeping OpenMP waits each one costs a wake-up). Per output row the
+// offsets still add in the same order, so the result is the same.
+void body_by_rows(const SubmConvArgs& a, int tid, int nt) noexcept {
+  const Rulebook& rb = *a.rulebook;
+  const int cout = a.cout, centre = rb.centre();
+  const std::int64_t wsz = static_cast<std::int64_t>(a.cin) * cout;
+  std::int64_t r0, r1;
+  range(a.rows, tid, nt, r0, r1);
+  pairs(a, a.weight + centre * wsz, nullptr, nullptr, r0, r1, false);
+  for (int k = 0; k < rb.kernel_volume(); ++k) {
+    const std::int64_t n = rb.pair_count(k);
+    if (k == centre || n == 0) continue;
+    const std::int32_t* out = rb.out_rows(k);
+    const std::int64_t p0 = std::lower_bound(out, out + n, r0) - out;
+    const std::int64_t p1 = std::lower_bound(out + p0, out + n, r1) - out;
+    pairs(a, a.weight + k * wsz, rb.in_rows(k), out, p0, p1, true);
   }
+  finish_rows(a, r0, r1);
 }
 
 }  // namespace
@@ -132,8 +161,14 @@ void subm_conv3d_f32_avx512(const SubmConvArgs& a, int threads) noexcept {
   const int nt = std::max(1, threads);
 #if defined(HENAV_HAVE_OPENMP)
   if (nt > 1) {
+    const bool by_rows = a.rulebook->outputs_ascending();
 #pragma omp parallel num_threads(nt)
-    body(a, omp_get_thread_num(), omp_get_num_threads());
+    {
+      if (by_rows)
+        body_by_rows(a, omp_get_thread_num(), omp_get_num_threads());
+      else
+        body(a, omp_get_thread_num(), omp_get_num_threads());
+    }
     return;
   }
 #endif
