@@ -105,8 +105,13 @@ void finish_rows(const SubmConvArgs& a, std::int64_t r0, std::int64_t r1) noexce
   }
 }
 
-// Each offset's pairs split across threads, a barrier between offsets (any rulebook).
-void body(const SubmConvArgs& a, int tid, int nt) noexcept {
+// Threads own equal ranges of output rows for the centre (identity) pass and the epilogue. Per
+// offset, either each thread takes the pairs that write into its own rows (by_rows: the
+// rulebook's outputs ascend per offset, found by binary search, so no barrier is needed; 26 per
+// conv otherwise, and with sleeping OpenMP waits each costs a wake-up), or the offset's pairs
+// are split evenly with a barrier between offsets (any rulebook). Either way each output's
+// offsets add in the same order, so the result does not depend on the split.
+void body(const SubmConvArgs& a, int tid, int nt, bool by_rows) noexcept {
   const Rulebook& rb = *a.rulebook;
   const int cout = a.cout, centre = rb.centre();
   const std::int64_t wsz = static_cast<std::int64_t>(a.cin) * cout;
@@ -116,42 +121,26 @@ void body(const SubmConvArgs& a, int tid, int nt) noexcept {
   for (int k = 0; k < rb.kernel_volume(); ++k) {
     const std::int64_t n = rb.pair_count(k);
     if (k == centre || n == 0) continue;
-#if defined(HENAV_HAVE_OPENMP)
-    if (nt > 1) {
-#pragma omp barrier
-    }
-#endif
-    std::int64_t p0, p1;
-    range(n, tid, nt, p0, p1);
-    pairs(a, a.weight + k * wsz, rb.in_rows(k), rb.out_rows(k), p0, p1, true);
-  }
-#if defined(HENAV_HAVE_OPENMP)
-  if (nt > 1) {
-#pragma omp barrier
-  }
-#endif
-  finish_rows(a, r0, r1);
-}
-
-// Rulebooks with ascending output rows per offset: each thread owns a range of output rows and
-// takes, per offset, the pairs that write into it (binary search), so no barriers are needed
-// (27 per conv before; with sleeping OpenMP waits each one costs a wake-up). Per output row the
-// offsets still add in the same order, so the result is the same.
-void body_by_rows(const SubmConvArgs& a, int tid, int nt) noexcept {
-  const Rulebook& rb = *a.rulebook;
-  const int cout = a.cout, centre = rb.centre();
-  const std::int64_t wsz = static_cast<std::int64_t>(a.cin) * cout;
-  std::int64_t r0, r1;
-  range(a.rows, tid, nt, r0, r1);
-  pairs(a, a.weight + centre * wsz, nullptr, nullptr, r0, r1, false);
-  for (int k = 0; k < rb.kernel_volume(); ++k) {
-    const std::int64_t n = rb.pair_count(k);
-    if (k == centre || n == 0) continue;
     const std::int32_t* out = rb.out_rows(k);
-    const std::int64_t p0 = std::lower_bound(out, out + n, r0) - out;
-    const std::int64_t p1 = std::lower_bound(out + p0, out + n, r1) - out;
+    std::int64_t p0, p1;
+    if (by_rows) {
+      p0 = std::lower_bound(out, out + n, r0) - out;
+      p1 = std::lower_bound(out + p0, out + n, r1) - out;
+    } else {
+#if defined(HENAV_HAVE_OPENMP)
+      if (nt > 1) {
+#pragma omp barrier
+      }
+#endif
+      range(n, tid, nt, p0, p1);
+    }
     pairs(a, a.weight + k * wsz, rb.in_rows(k), out, p0, p1, true);
   }
+#if defined(HENAV_HAVE_OPENMP)
+  if (nt > 1 && !by_rows) {
+#pragma omp barrier
+  }
+#endif
   finish_rows(a, r0, r1);
 }
 
@@ -163,16 +152,11 @@ void subm_conv3d_f32_avx512(const SubmConvArgs& a, int threads) noexcept {
   if (nt > 1) {
     const bool by_rows = a.rulebook->outputs_ascending();
 #pragma omp parallel num_threads(nt)
-    {
-      if (by_rows)
-        body_by_rows(a, omp_get_thread_num(), omp_get_num_threads());
-      else
-        body(a, omp_get_thread_num(), omp_get_num_threads());
-    }
+    body(a, omp_get_thread_num(), omp_get_num_threads(), by_rows);
     return;
   }
 #endif
-  body(a, 0, 1);
+  body(a, 0, 1, false);
 }
 
 }  // namespace henav::ssc::detail
