@@ -136,21 +136,20 @@ void ScbFusion::run() const noexcept {
           pf[k] = pb[k] * gb[g0 + l] + ps[k] * gs[g0 + l] + pg[k] * gg[g0 + l];
         }
     }
-    cca_.run();
-    return;
-  }
+  } else {
 #if defined(HENAV_HAVE_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && items > 1)
 #endif
-  for (std::int64_t i = 0; i < items; ++i) {
-    const int n = static_cast<int>(i / C), c = static_cast<int>(i % C);
-    const float a = gb[i], b = gs[i], d = gg[i];
-    for (int h = 0; h < H; ++h) {
-      const float* pb = bev_.data() + bev_.offset(n, c, 0, h, 0);
-      const float* ps = s_.data() + s_.offset(n, c, 0, h, 0);
-      const float* pg = g_.data() + g_.offset(n, c, 0, h, 0);
-      float* pf = f_.data() + f_.offset(n, c, 0, h, 0);
-      for (int w = 0; w < W; ++w) pf[w * ws] = pb[w * ws] * a + ps[w * ws] * b + pg[w * ws] * d;
+    for (std::int64_t i = 0; i < items; ++i) {
+      const int n = static_cast<int>(i / C), c = static_cast<int>(i % C);
+      const float a = gb[i], b = gs[i], d = gg[i];
+      for (int h = 0; h < H; ++h) {
+        const float* pb = bev_.data() + bev_.offset(n, c, 0, h, 0);
+        const float* ps = s_.data() + s_.offset(n, c, 0, h, 0);
+        const float* pg = g_.data() + g_.offset(n, c, 0, h, 0);
+        float* pf = f_.data() + f_.offset(n, c, 0, h, 0);
+        for (int w = 0; w < W; ++w) pf[w * ws] = pb[w * ws] * a + ps[w * ws] * b + pg[w * ws] * d;
+      }
     }
   }
   (void)threads;

@@ -35,8 +35,8 @@ namespace {
 
 // Channels (column energies) or key rows (column aggregation) per pass over a strip.
 constexpr int kCcaChunk = 32;
-// The column kernels' key and value lines are a new row (~400 KB away) or channel each step,
-// which the hardware prefetchers do not follow; fetch them this many steps ahead.
+// The column kernels' key and value lines are a new channel (512 B on) or row (~400 KB on) each
+// step; fetch them this many steps ahead (CCA_1, 1 thread: 112-115 ms with, 122-142 without).
 constexpr int kCcaPrefetch = 8;
 
 template <class S>

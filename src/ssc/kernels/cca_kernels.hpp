@@ -27,8 +27,9 @@ inline constexpr int kCcaRowBlock = 16;
 
 // Padding (floats, keeps 64-byte alignment) added to the Q/K/V slabs and to the energy rows of
 // a tile. Unpadded, both strides are multiples of 64 KiB (C * wp * 4 bytes, (h + w) * wp * 4),
-// so the 16 query rows, 3 key rows and 8 energy rows a column kernel reads at once all map to
-// the same L2 set and evict each other: the column kernels ran at 16 % of peak.
+// so the query, key and energy rows a column kernel reads at once all map to the same L2 set
+// (CCA_1, 1 thread: chunks alone 139-143 ms against 146-151 for the original in one run, chunks
+// and padding 144-146 against 169-172 in another).
 inline constexpr std::size_t kCcaPad = 64;
 
 // Floats between the Q, K and V slabs of a row (and 3x that between rows).

@@ -30,7 +30,7 @@ struct ConvProblem {
   int winograd_tiles = 0;
   // Work items per tile run that split the output channels between them (1: none). Used when
   // U is larger than all of an image's transformed tiles: each item then streams only its
-  // share of U instead of all of it.
+  // share of U instead of all of it (each item repeats the run's input transform).
   int winograd_osplit = 1;
 
   int taps() const noexcept { return kd * kh * kw; }

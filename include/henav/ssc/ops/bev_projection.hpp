@@ -42,7 +42,7 @@ class HENAV_API BevProjection {
   std::vector<std::int32_t> used_cells_;
   std::vector<std::int32_t> line_begin_;  // per (b, y) line of the map: its first used cell
   std::vector<float> line_;          // one line's maxima [x][channel], per thread
-  int threads_ = 1;                  // ctx.threads: used cells and planes are split across them
+  int threads_ = 1;                  // ctx.threads: the map's lines are split across them
   const float* in_ = nullptr;
   float* out_ = nullptr;
 };
