@@ -108,10 +108,11 @@ void CrissCrossAttention::prepare(const Context& ctx, const TensorView& x, const
     return;
   }
   wp_ = (s.w + 31) / 32 * 32;
-  const std::size_t slab = static_cast<std::size_t>(s.c) * wp_;
+  const int rs = detail::cca_row_stride(wp_);
+  const std::size_t slab = static_cast<std::size_t>(s.c) * rs;
   const std::size_t rows = static_cast<std::size_t>(s.n) * s.h;
-  const std::size_t tile = detail::cca_tile_floats(s.h, s.w, wp_);
-  work_.assign(rows * (slab + 3 * detail::cca_slab_floats(s.c, wp_)) + tile * static_cast<std::size_t>(threads_), 0.0f);
+  const std::size_t tile = detail::cca_tile_floats(s.h, s.w, rs);
+  work_.assign(rows * (slab + 3 * detail::cca_slab_floats(s.c, rs)) + tile * static_cast<std::size_t>(threads_), 0.0f);
   ws_ = work_.data();
   if (!aligned64(ws_)) bad("internal: workspace is not 64-byte aligned");
 }
@@ -132,15 +133,15 @@ void CrissCrossAttention::run_reference() const noexcept {
 
 void CrissCrossAttention::run_fused() const noexcept {
   const Shape s = x_.shape();
-  const int C = s.c, H = s.h, W = s.w, wp = wp_;
-  const std::size_t slab = static_cast<std::size_t>(C) * wp;  // input rows (unpadded)
-  const std::size_t qkv_row = 3 * detail::cca_slab_floats(C, wp);
+  const int C = s.c, H = s.h, W = s.w, wp = wp_, rs = detail::cca_row_stride(wp_);
+  const std::size_t slab = static_cast<std::size_t>(C) * rs;  // input rows (unpadded)
+  const std::size_t qkv_row = 3 * detail::cca_slab_floats(C, rs);
   const int rows = s.n * H;
   float* xs = ws_;
   float* qkv = ws_ + static_cast<std::size_t>(rows) * slab;
   const bool blocked = is_blocked(x_.layout());
   const int threads = threads_;
-  // 1. Input -> [row][c][wp] (padding columns stay zero from prepare).
+  // 1. Input -> [row][c][rs] (padding columns stay zero from prepare).
 #if defined(HENAV_HAVE_OPENMP)
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
 #endif
@@ -153,11 +154,11 @@ void CrissCrossAttention::run_fused() const noexcept {
         const int lanes = std::min(kChannelBlock, C - cb * kChannelBlock);
         for (int w = 0; w < W; ++w)
           for (int l = 0; l < lanes; ++l)
-            dst[static_cast<std::size_t>(cb * kChannelBlock + l) * wp + w] = src[w * kChannelBlock + l];
+            dst[static_cast<std::size_t>(cb * kChannelBlock + l) * rs + w] = src[w * kChannelBlock + l];
       }
     } else {
       for (int c = 0; c < C; ++c)
-        std::memcpy(dst + static_cast<std::size_t>(c) * wp, x_.data() + x_.offset(n, c, 0, h, 0),
+        std::memcpy(dst + static_cast<std::size_t>(c) * rs, x_.data() + x_.offset(n, c, 0, h, 0),
                     sizeof(float) * static_cast<std::size_t>(W));
     }
   }
@@ -168,12 +169,13 @@ void CrissCrossAttention::run_fused() const noexcept {
   p.h = H;
   p.w = W;
   p.wp = wp;
+  p.rs = rs;
   p.wqkv = wqkv_.data();
   p.bqkv = bqkv_.data();
   p.xs = xs;
   p.qkv = qkv;
   p.tiles = qkv + static_cast<std::size_t>(rows) * qkv_row;
-  p.tile_floats = detail::cca_tile_floats(H, W, wp);
+  p.tile_floats = detail::cca_tile_floats(H, W, rs);
   p.threads = threads;
 #if defined(HENAV_SSC_X86_KERNELS)
   if (kind_ == Kind::Avx512) detail::cca_f32_avx512_fused(p);
@@ -194,7 +196,7 @@ void CrissCrossAttention::run_fused() const noexcept {
         const int lanes = std::min(kChannelBlock, C - cb * kChannelBlock);
         for (int w = 0; w < W; ++w) {
           for (int l = 0; l < lanes; ++l) {
-            const std::size_t i = static_cast<std::size_t>(cb * kChannelBlock + l) * wp + w;
+            const std::size_t i = static_cast<std::size_t>(cb * kChannelBlock + l) * rs + w;
             dst[w * kChannelBlock + l] = g * orow[i] + xr[i];
           }
           for (int l = lanes; l < kChannelBlock; ++l) dst[w * kChannelBlock + l] = 0.0f;
@@ -203,8 +205,8 @@ void CrissCrossAttention::run_fused() const noexcept {
     } else {
       for (int c = 0; c < C; ++c) {
         float* dst = y_.data() + y_.offset(n, c, 0, h, 0);
-        const float* o = orow + static_cast<std::size_t>(c) * wp;
-        const float* xi = xr + static_cast<std::size_t>(c) * wp;
+        const float* o = orow + static_cast<std::size_t>(c) * rs;
+        const float* xi = xr + static_cast<std::size_t>(c) * rs;
         for (int w = 0; w < W; ++w) dst[w] = g * o[w] + xi[w];
       }
     }

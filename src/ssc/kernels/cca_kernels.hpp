@@ -5,15 +5,16 @@
 
 namespace henav::ssc::detail {
 
-// Workspace layout (floats, 64-byte aligned, wp = row width padded to a multiple of 32):
-//   xs   [n*h][c][wp]       the input, row-major per image row ("HCW"), zero padded
-//   qkv  [n*h][3][c][wp]    the projections per row, each slab padded to cca_slab_floats;
+// Workspace layout (floats, 64-byte aligned, wp = row width padded to a multiple of 32, rs =
+// cca_row_stride(wp) floats between the channel rows of a slab and between energy rows):
+//   xs   [n*h][c][rs]       the input, row-major per image row ("HCW"), zero padded
+//   qkv  [n*h][3][c][rs]    the projections per row, each slab padded to cca_slab_floats;
 //                           after run the Q slab of each row holds the normalised aggregate
 //                           (the query is dead by then)
-//   tile per thread: [16][h + w][wp] energies (rows cca_energy_stride apart) + [16][wp]
+//   tile per thread: [16][h + w][rs] energies (rows cca_energy_stride apart) + [16][wp]
 //                    softmax reciprocals
 struct CcaProblem {
-  int n = 0, c = 0, h = 0, w = 0, wp = 0;
+  int n = 0, c = 0, h = 0, w = 0, wp = 0, rs = 0;
   const float* wqkv = nullptr;  // [3c][c]
   const float* bqkv = nullptr;  // [3c]
   const float* xs = nullptr;
@@ -32,18 +33,23 @@ inline constexpr int kCcaRowBlock = 16;
 // and padding 144-146 against 169-172 in another).
 inline constexpr std::size_t kCcaPad = 64;
 
+// Floats between consecutive channel rows (and energy rows). With wp a multiple of 32, wp floats
+// are an even number of cache lines, so one strip's lines of all channels fell into 1/8 (wp
+// 128) to 1/2 (wp 32) of the L1 and L2 sets; an odd number of lines spreads them over all sets.
+inline int cca_row_stride(int wp) { return wp + 16; }
+
 // Floats between the Q, K and V slabs of a row (and 3x that between rows).
-inline std::size_t cca_slab_floats(int c, int wp) {
-  return static_cast<std::size_t>(c) * static_cast<std::size_t>(wp) + kCcaPad;
+inline std::size_t cca_slab_floats(int c, int rs) {
+  return static_cast<std::size_t>(c) * static_cast<std::size_t>(rs) + kCcaPad;
 }
 
 // Floats between the energy rows of one tile.
-inline std::size_t cca_energy_stride(int h, int w, int wp) {
-  return static_cast<std::size_t>(h + w) * static_cast<std::size_t>(wp) + kCcaPad;
+inline std::size_t cca_energy_stride(int h, int w, int rs) {
+  return static_cast<std::size_t>(h + w) * static_cast<std::size_t>(rs) + kCcaPad;
 }
 
-inline std::size_t cca_tile_floats(int h, int w, int wp) {
-  return static_cast<std::size_t>(kCcaRowBlock) * (cca_energy_stride(h, w, wp) + static_cast<std::size_t>(wp));
+inline std::size_t cca_tile_floats(int h, int w, int rs) {
+  return static_cast<std::size_t>(kCcaRowBlock) * (cca_energy_stride(h, w, rs) + static_cast<std::size_t>(rs));
 }
 
 void cca_f32_avx512_fused(const CcaProblem& p) noexcept;
