@@ -79,6 +79,9 @@ void pairs(const SubmConvArgs& a, const float* w, const std::int32_t* ir, const 
   }
 }
 
+// Output floats per row block of the ordered schedule (128 KiB).
+constexpr std::int64_t kSubmBlockFloats = 32768;
+
 void range(std::int64_t n, int tid, int nt, std::int64_t& b, std::int64_t& e) {
   b = n * tid / nt;
   e = n * (tid + 1) / nt;
@@ -108,8 +111,8 @@ void finish_rows(const SubmConvArgs& a, std::int64_t r0, std::int64_t r1) noexce
 // Threads own equal ranges of output rows for the centre (identity) pass and the epilogue. Per
 // offset, either each thread takes the pairs that write into its own rows (by_rows: the
 // rulebook's outputs ascend per offset, found by binary search, so no barrier is needed; 26 per
-// conv otherwise, and with sleeping OpenMP waits each costs a wake-up), or the offset's pairs
-// are split evenly with a barrier between offsets (any rulebook). Either way each output's
+// conv otherwise, and with sleeping OpenMP waits each costs a wake-up), block by block of rows,
+// or the offset's pairs are split evenly with a barrier between offsets (any rulebook). Either way each output's
 // offsets add in the same order, so the result does not depend on the split.
 void body(const SubmConvArgs& a, int tid, int nt, bool by_rows) noexcept {
   const Rulebook& rb = *a.rulebook;
@@ -117,27 +120,41 @@ void body(const SubmConvArgs& a, int tid, int nt, bool by_rows) noexcept {
   const std::int64_t wsz = static_cast<std::int64_t>(a.cin) * cout;
   std::int64_t r0, r1;
   range(a.rows, tid, nt, r0, r1);
+  if (by_rows) {
+    // Blocks of output rows small enough to stay in L2 while all offsets add into them (one
+    // pass over the whole range per offset read and wrote every output row from memory 27
+    // times).
+    const std::int64_t block = std::max<std::int64_t>(64, kSubmBlockFloats / cout);
+    for (std::int64_t b0 = r0; b0 < r1; b0 += block) {
+      const std::int64_t b1 = std::min(r1, b0 + block);
+      pairs(a, a.weight + centre * wsz, nullptr, nullptr, b0, b1, false);  // centre: identity, writes
+      for (int k = 0; k < rb.kernel_volume(); ++k) {
+        const std::int64_t n = rb.pair_count(k);
+        if (k == centre || n == 0) continue;
+        const std::int32_t* out = rb.out_rows(k);
+        const std::int64_t p0 = std::lower_bound(out, out + n, b0) - out;
+        const std::int64_t p1 = std::lower_bound(out + p0, out + n, b1) - out;
+        pairs(a, a.weight + k * wsz, rb.in_rows(k), out, p0, p1, true);
+      }
+      finish_rows(a, b0, b1);
+    }
+    return;
+  }
   pairs(a, a.weight + centre * wsz, nullptr, nullptr, r0, r1, false);  // centre: identity, writes
   for (int k = 0; k < rb.kernel_volume(); ++k) {
     const std::int64_t n = rb.pair_count(k);
     if (k == centre || n == 0) continue;
-    const std::int32_t* out = rb.out_rows(k);
     std::int64_t p0, p1;
-    if (by_rows) {
-      p0 = std::lower_bound(out, out + n, r0) - out;
-      p1 = std::lower_bound(out + p0, out + n, r1) - out;
-    } else {
 #if defined(HENAV_HAVE_OPENMP)
-      if (nt > 1) {
+    if (nt > 1) {
 #pragma omp barrier
-      }
-#endif
-      range(n, tid, nt, p0, p1);
     }
-    pairs(a, a.weight + k * wsz, rb.in_rows(k), out, p0, p1, true);
+#endif
+    range(n, tid, nt, p0, p1);
+    pairs(a, a.weight + k * wsz, rb.in_rows(k), rb.out_rows(k), p0, p1, true);
   }
 #if defined(HENAV_HAVE_OPENMP)
-  if (nt > 1 && !by_rows) {
+  if (nt > 1) {
 #pragma omp barrier
   }
 #endif
@@ -148,15 +165,15 @@ void body(const SubmConvArgs& a, int tid, int nt, bool by_rows) noexcept {
 
 void subm_conv3d_f32_avx512(const SubmConvArgs& a, int threads) noexcept {
   const int nt = std::max(1, threads);
+  const bool by_rows = a.rulebook->outputs_ascending();
 #if defined(HENAV_HAVE_OPENMP)
   if (nt > 1) {
-    const bool by_rows = a.rulebook->outputs_ascending();
 #pragma omp parallel num_threads(nt)
     body(a, omp_get_thread_num(), omp_get_num_threads(), by_rows);
     return;
   }
 #endif
-  body(a, 0, 1, false);
+  body(a, 0, 1, by_rows);
 }
 
 }  // namespace henav::ssc::detail
