@@ -4,6 +4,7 @@
     /usr/bin/python3 tools/bench_vs_torch.py --bench build-ssc/benchmarks/ssc/henav_lbscnet_bench \
         [--configs robot_local,semantickitti] [--reps 7] [--threads 2] [--points-robot 20000 --points-kitti 60000]
         [--save-dir DIR]   (keeps DIR/<config>.hnw and DIR/<config>_scene.hnw for henav_lbscnet_bench --profile)
+        [--cca-bench build-ssc/benchmarks/ssc/henav_ssc_bench]   (also criss-cross attention alone)
 
 For each configuration: random weights (seeded, BatchNorm statistics and CCA gammas randomised as
 in the parity fixtures) exported to a henav weight file, and a seeded synthetic scene (floor, boxes,
@@ -17,6 +18,11 @@ sparse branch, dense network, head). henav times come from the engine's own cloc
 excluded); PyTorch times are wall time around model(points, occupancy) under torch.no_grad().
 Medians are printed, and the last lines are exactly
     <config>: henav <ms> ms, pytorch <ms> ms, ratio <x>
+
+With --cca-bench, LBSCNet's six criss-cross attention shapes are first timed alone, alternating
+PyTorch's CrissCrossAttention (tools/lbscnet/model.py) and henav_ssc_bench's CCA/<shape>/<isa>/t<THREADS>
+benchmark (its mean per run), and their lines `cca <shape>: henav ..., ratio <x>` come before the
+configurations' lines (--configs '' runs the attention alone).
 """
 
 import argparse
@@ -43,6 +49,7 @@ def main(argv=None):
     p.add_argument("--save-dir", default="",
                    help="also keep each configuration's weight and scene files here (<config>.hnw, "
                         "<config>_scene.hnw), e.g. for henav_lbscnet_bench --profile")
+    p.add_argument("--cca-bench", default="", help="path to henav_ssc_bench: also time criss-cross attention alone")
     p.add_argument("--omp-wait-policy", default="PASSIVE",
                    help="OMP_WAIT_POLICY for both sides (PASSIVE: idle OpenMP threads sleep instead of "
                         "spinning, which on a shared, oversubscribed machine is 10-50x faster for both; "
@@ -70,9 +77,10 @@ def main(argv=None):
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, GLIBC_TUNABLES={os.environ.get('GLIBC_TUNABLES')}, "
           f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} (both sides)")
     print(f"uptime: {subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
+    cca_results = cca_side_by_side(a, torch) if a.cca_bench else []
     results = []
     with tempfile.TemporaryDirectory(prefix="henav_bench_") as tmp:
-        for name in a.configs.split(","):
+        for name in filter(None, a.configs.split(",")):
             cfg = get_config(name)
             torch.manual_seed(a.seed)
             model = randomize_for_testing(LBSCNet(cfg), a.seed).eval()
@@ -134,9 +142,62 @@ def main(argv=None):
             results.append((name, mh, mt))
             del model
     print(f"uptime: {subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
+    for name, mh, mt in cca_results:
+        print(f"cca {name}: henav {mh:.2f} ms, pytorch {mt:.2f} ms, ratio {mt / mh:.2f}")
     for name, mh, mt in results:
         print(f"{name}: henav {mh:.1f} ms, pytorch {mt:.1f} ms, ratio {mt / mh:.2f}")
     return 0
+
+
+# (name, channels, height, width): the shapes of henav_ssc_bench's CCA benchmarks (lbscnet-spec 3)
+CCA_SHAPES = [("com_cca1_c256_128x128", 256, 128, 128), ("com_cca2_c256_64x64", 256, 64, 64),
+              ("com_cca3_c256_32x32", 256, 32, 32), ("fusion0_c128_128x128", 128, 128, 128),
+              ("fusion1_c256_64x64", 256, 64, 64), ("fusion2_c512_32x32", 512, 32, 32)]
+
+
+def henav_cca_ms(a, name):
+    """Mean ms per run of henav_ssc_bench's CCA/<name> on the best ISA it registers, THREADS threads."""
+    import json
+    env = {k: v for k, v in os.environ.items() if k != "GLIBC_TUNABLES"}
+    for isa in ("avx512", "avx2", "scalar"):
+        out = subprocess.run([a.cca_bench, f"--benchmark_filter=^CCA/{name}/{isa}/t{a.threads}/",
+                              "--benchmark_format=json", "--benchmark_min_time=0.3"],
+                             capture_output=True, text=True, env=env, check=True).stdout
+        runs = json.loads(out)["benchmarks"]
+        if runs:
+            scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[runs[0]["time_unit"]]
+            return runs[0]["real_time"] * scale, isa
+    raise SystemExit(f"{a.cca_bench} has no CCA/{name} benchmark")
+
+
+def cca_side_by_side(a, torch):
+    from lbscnet.model import CrissCrossAttention
+    out = []
+    for name, c, h, w in CCA_SHAPES:
+        torch.manual_seed(a.seed)
+        m = CrissCrossAttention(c).eval()
+        with torch.no_grad():
+            m.gamma.fill_(0.5)
+        x = torch.randn(1, c, h, w)
+
+        def torch_ms():
+            t0 = time.perf_counter()
+            with torch.no_grad():
+                m(x)
+            return (time.perf_counter() - t0) * 1e3
+
+        for _ in range(a.warmup):
+            torch_ms()
+        th, tt = [], []
+        for _ in range(a.reps):
+            tt.append(torch_ms())
+            ms, isa = henav_cca_ms(a, name)
+            th.append(ms)
+        mh, mt = statistics.median(th), statistics.median(tt)
+        print(f"  cca {name} ({isa}, {a.threads} threads): henav median {mh:.2f} ms (min {min(th):.2f}), "
+              f"pytorch median {mt:.2f} ms (min {min(tt):.2f})", flush=True)
+        out.append((name, mh, mt))
+    return out
 
 
 if __name__ == "__main__":
