@@ -33,6 +33,7 @@ struct SimArgs {
   std::string shard;
   std::string out;
   std::string svg_dir;
+  std::string trace_dir;
   double timeout_s = 0.0;  // 0: the TrialSpec default
   double camera_rate_hz = sim::TrialSpec{}.camera_rate_hz;
   std::string weights;
@@ -141,6 +142,7 @@ void run_sim(const SimArgs& args) {
   spec.base.prediction_support_cells = args.prediction_support;
   spec.base.geofence = args.geofence;
   spec.base.record_path = !args.svg_dir.empty();
+  spec.base.record_plans = !args.trace_dir.empty();
   const sim::Shard shard = args.shard.empty() ? sim::Shard{} : sim::parse_shard(args.shard);
 
   const std::vector<sim::TrialSpec> all = sim::expand_campaign(spec);
@@ -153,12 +155,12 @@ void run_sim(const SimArgs& args) {
     out.open(args.out, std::ios::binary | std::ios::trunc);
     if (!out) throw Error(ErrorCode::IoError, "cannot open for writing", args.out);
   }
-  if (!args.svg_dir.empty()) {
+  for (const std::string& dir : {args.svg_dir, args.trace_dir}) {
+    if (dir.empty()) continue;
     std::error_code ec;
-    std::filesystem::create_directories(args.svg_dir, ec);
-    if (ec || !std::filesystem::is_directory(args.svg_dir))
-      throw Error(ErrorCode::IoError, "cannot create directory" + (ec ? ": " + ec.message() : std::string()),
-                  args.svg_dir);
+    std::filesystem::create_directories(dir, ec);
+    if (ec || !std::filesystem::is_directory(dir))
+      throw Error(ErrorCode::IoError, "cannot create directory" + (ec ? ": " + ec.message() : std::string()), dir);
   }
 
   sim::CampaignOptions options;
@@ -178,7 +180,7 @@ void run_sim(const SimArgs& args) {
   options.progress = [progress](std::size_t done, std::size_t, const sim::TrialResult& last) {
     progress->update(done, last);
   };
-  std::size_t pictures = 0;
+  std::size_t pictures = 0, traces = 0;
   options.sink = [&](std::size_t index, const sim::TrialResult& r) {
     if (out.is_open()) {
       out << sim::to_json(r) << '\n';
@@ -190,6 +192,13 @@ void run_sim(const SimArgs& args) {
       const sim::World world = sim::generate_world(s.world, s.seed);
       sim::write_trial_svg(world, r, (std::filesystem::path(args.svg_dir) / sim::trial_svg_filename(r)).string());
       ++pictures;
+    }
+    if (!args.trace_dir.empty()) {
+      const std::string path = (std::filesystem::path(args.trace_dir) / sim::trial_trace_filename(r)).string();
+      std::ofstream trace(path, std::ios::binary | std::ios::trunc);
+      for (const sim::TrialPlanEvent& e : r.plans) trace << sim::to_json(e) << '\n';
+      if (!trace) throw Error(ErrorCode::IoError, "cannot write", path);
+      ++traces;
     }
   };
 
@@ -213,6 +222,8 @@ void run_sim(const SimArgs& args) {
     std::printf("pictures: %zu trial SVG%s and %s in %s\n", pictures, pictures == 1 ? "" : "s", "summary.svg",
                 args.svg_dir.c_str());
   }
+  if (!args.trace_dir.empty())
+    std::printf("plan traces: %zu file%s in %s\n", traces, traces == 1 ? "" : "s", args.trace_dir.c_str());
 
   std::size_t errors = 0, successes = 0;
   for (const auto& r : results) {
@@ -258,6 +269,9 @@ void add_sim_command(CLI::App& app) {
       ->check(parser_check([](const std::string& s) { sim::parse_shard(s); }, "K/N"));
   cmd->add_option("--out", args->out, "Write one JSON object per trial (JSONL) to this file");
   cmd->add_option("--svg", args->svg_dir, "Write a picture per trial and summary.svg into this directory");
+  cmd->add_option("--trace", args->trace_dir,
+                  "Write every plan call of each trial (start, local target, status, the returned route's extent) "
+                  "as <world>-<seed>-<method>-<sensing>.plans.jsonl into this directory");
   cmd->add_option("--timeout", args->timeout_s, "Trial timeout in simulated seconds (default 60)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--camera-rate", args->camera_rate_hz, "Depth frames per simulated second (camera sensing; at most the 100 Hz control rate)")

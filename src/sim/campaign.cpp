@@ -217,6 +217,8 @@ std::vector<TrialResult> run_campaign(const std::vector<TrialSpec>& specs, const
           if (!options.keep_paths) {
             results[delivered].path.clear();
             results[delivered].path.shrink_to_fit();
+            results[delivered].plans.clear();
+            results[delivered].plans.shrink_to_fit();
           }
           ++delivered;
         }
@@ -352,6 +354,52 @@ std::string to_json(const TrialResult& r) {
   }
   out += '}';
   return out;
+}
+
+std::string to_json(const TrialPlanEvent& e) {
+  const plan::PlanAttempt& a = e.attempt;
+  std::string out;
+  out.reserve(512);
+  bool first = true;
+  const auto key = [&](const char* k) {
+    out += first ? "{\"" : ",\"";
+    first = false;
+    out += k;
+    out += "\":";
+  };
+  const auto num = [&](const char* k, double v) {
+    key(k);
+    put_double(out, v);
+  };
+  const auto vec = [&](const char* k, const Eigen::Vector3d& v) {
+    static const char* const axes[3] = {"_x", "_y", "_z"};
+    for (int i = 0; i < 3; ++i) num((std::string(k) + axes[i]).c_str(), v[i]);
+  };
+  num("t", e.t);
+  key("stage");
+  put_int(out, a.stage);
+  vec("start", a.start.p);
+  num("start_speed", a.start.v.norm());
+  key("start_mode");
+  put_string(out, std::string(plan::to_string(a.start.mode)));
+  vec("target", a.target.p);
+  key("status");
+  put_string(out, std::string(plan::to_string(a.status)));
+  key("adopted");
+  out += a.adopted ? "true" : "false";
+  num("duration_s", a.duration);
+  num("fly_time_s", a.fly_time);
+  vec("end", a.end);
+  vec("min", a.extent.min);
+  vec("max", a.extent.max);
+  key("message");
+  put_string(out, a.message);
+  out += '}';
+  return out;
+}
+
+std::string trial_trace_filename(const TrialResult& r) {
+  return r.world + "-" + std::to_string(r.seed) + "-" + r.method + "-" + r.sensing + ".plans.jsonl";
 }
 
 // ---- JSON reading -----------------------------------------------------------------------------

@@ -190,7 +190,9 @@ TrialResult run_trial(const TrialSpec& spec) {
       ++frames;
     }
     pipe.set_odometry(odom, t);
-    pipe.step(t);
+    const PipelineStep step = pipe.step(t);
+    if (spec.record_plans)
+      for (const plan::PlanAttempt& a : step.replan.attempts) r.plans.push_back({t, a});
 
     // The robot follows the setpoint of the next control instant.
     const double tn = static_cast<double>(k + 1) * dt;

@@ -1,9 +1,10 @@
 # A tiny real campaign: one room trial (seed 1, method ag, truth sensing). It writes one JSON
-# record, a picture of the trial and the bar chart, prints the summary, and `henav report` on its
-# JSONL prints the same table. The trial may succeed or not (exit 0 or 3); anything else fails.
+# record, a picture of the trial and the bar chart, a plan trace with one line per plan call (as
+# many as the record's "replans"), prints the summary, and `henav report` on its JSONL prints the
+# same table. The trial may succeed or not (exit 0 or 3); anything else fails.
 file(REMOVE_RECURSE ${OUT})
 execute_process(COMMAND ${HENAV} sim --world room --seeds 1 --method ag --sensing truth --jobs 1
-                        --out ${OUT}/trials.jsonl --svg ${OUT}
+                        --out ${OUT}/trials.jsonl --svg ${OUT} --trace ${OUT}/trace
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT (rc EQUAL 0 OR rc EQUAL 3))
   message(FATAL_ERROR "henav sim failed (${rc}):\n${out}\n${err}")
@@ -15,6 +16,20 @@ if(NOT n EQUAL 1)
 endif()
 if(NOT lines MATCHES "^{\"world\":\"room\",\"seed\":1,\"method\":\"ag\",\"sensing\":\"truth\",\"success\":(true|false),")
   message(FATAL_ERROR "unexpected record: ${lines}")
+endif()
+string(REGEX MATCH "\"replans\":([0-9]+)" _ "${lines}")
+set(replans ${CMAKE_MATCH_1})
+file(STRINGS ${OUT}/trace/room-1-ag-truth.plans.jsonl plans)
+list(LENGTH plans np)
+if(NOT np EQUAL replans OR replans EQUAL 0)
+  message(FATAL_ERROR "the trace has ${np} plan lines, the record ${replans} replans")
+endif()
+list(GET plans 0 first_plan)
+if(NOT first_plan MATCHES "^{\"t\":0,\"stage\":0,\"start_x\":.*,\"status\":\"[A-Za-z]+\",\"adopted\":(true|false),.*\"message\":\".*\"}$")
+  message(FATAL_ERROR "unexpected first trace line: ${first_plan}")
+endif()
+if(NOT out MATCHES "plan traces: 1 file in ")
+  message(FATAL_ERROR "no trace line in the output: ${out}")
 endif()
 if(NOT err MATCHES "\\[1/1\\] room seed 1 ag truth: ")
   message(FATAL_ERROR "no progress line on stderr: ${err}")

@@ -44,6 +44,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -95,6 +96,22 @@ struct HENAV_API ReplannerParams {
   Status validate() const;
 };
 
+// One plan() call of an update, for tracing (`henav sim --trace`): what was asked and what came
+// back. The route fields describe the returned trajectory from the planning time on (all zero
+// when none came back).
+struct PlanAttempt {
+  int stage = 0;  // of the three-stage fallback: 0 target at the horizon, 1 at half of it, 2 shifted sideways
+  State start;    // the plan's start state
+  Goal target;    // the local target planned to
+  PlanStatus status = PlanStatus::InvalidInput;
+  std::string message;
+  bool adopted = false;  // became the replanner's trajectory
+  double duration = 0.0;  // s, from the planning time to the trajectory's end
+  Eigen::Vector3d end = Eigen::Vector3d::Zero();
+  Aabb extent;            // of the positions sampled every 0.05 s
+  double fly_time = 0.0;  // s of that duration in Mode::Aerial
+};
+
 struct ReplanStep {
   ReplanState state = ReplanState::Init;  // after this update
   bool replanned = false;                 // a new trajectory was adopted in this update
@@ -102,6 +119,7 @@ struct ReplanStep {
   PlanStatus last_status = PlanStatus::InvalidInput;  // of the last plan() call in this update (or before)
   PlanTimings timings;                    // of that call
   std::string message;
+  std::vector<PlanAttempt> attempts;      // the plan() calls of this update, in order
 };
 
 struct ReplannerStats {

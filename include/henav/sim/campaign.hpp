@@ -69,7 +69,7 @@ struct HENAV_API CampaignOptions {
   TrialRunner runner;         // empty = run_trial
   ProgressCallback progress;  // optional
   ResultSink sink;            // optional
-  bool keep_paths = true;     // false: drop TrialResult::path after the sink has seen it (saves memory)
+  bool keep_paths = true;     // false: drop TrialResult::path and ::plans after the sink has seen them (saves memory)
 };
 
 // The identity fields (world, seed, method, sensing) of a spec, filled into an otherwise empty result.
@@ -93,6 +93,13 @@ HENAV_API bool is_error_result(const TrialResult& result);
 // message). Doubles are written in the shortest form that reads back to the same bits
 // (std::to_chars); a non-finite double is written as null and reads back as NaN.
 HENAV_API std::string to_json(const TrialResult& result);
+// One plan() call of a trial (TrialSpec::record_plans) as one flat JSON object, no trailing
+// newline: t, stage, start_{x,y,z}, start_speed, start_mode, target_{x,y,z}, status, adopted,
+// duration_s, fly_time_s, end_{x,y,z}, min_{x,y,z}, max_{x,y,z} (the returned trajectory's
+// extent), message. Written by `henav sim --trace DIR`.
+HENAV_API std::string to_json(const TrialPlanEvent& event);
+// "<world>-<seed>-<method>-<sensing>.plans.jsonl"
+HENAV_API std::string trial_trace_filename(const TrialResult& result);
 // Parses one line written by to_json. Strict: one object, every field present exactly once, no
 // other keys, the right JSON type per field (integers for seed, mode_switches and replans), nothing
 // after the object but whitespace. Throws henav::Error(ParseError) whose message names the column

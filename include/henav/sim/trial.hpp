@@ -18,6 +18,7 @@
 #include "henav/export.hpp"
 #include "henav/pipeline.hpp"
 #include "henav/plan/energy.hpp"
+#include "henav/plan/replanner.hpp"
 #include "henav/plan/status.hpp"
 #include "henav/sim/depth_camera.hpp"
 #include "henav/sim/world.hpp"
@@ -51,6 +52,7 @@ struct HENAV_API TrialSpec {
                                     // (PipelineOptions' "default"), "none" = without, or a .hnw path
   int prediction_support_cells = PipelineOptions{}.prediction_support_cells;  // for Method::Henav (-1: all)
   bool record_path = true;          // keep TrialResult::path (for pictures)
+  bool record_plans = false;        // keep TrialResult::plans (every plan() call; henav sim --trace)
   // Ends the trial (failed, not timed out) when the planner has failed this many calls and never
   // produced a trajectory: a method that cannot plan from the start would otherwise replan at
   // the control rate until the timeout (ours; 300 = 3 s of updates at 100 Hz).
@@ -81,6 +83,13 @@ struct TrialSample {
   plan::Mode mode = plan::Mode::Ground;
 };
 
+// One plan() call during a trial (TrialSpec::record_plans): the simulated time of the update and
+// what the replanner asked and got (plan::PlanAttempt).
+struct TrialPlanEvent {
+  double t = 0.0;
+  plan::PlanAttempt attempt;
+};
+
 // Field names are the JSON keys of the trial record (issue 5 §2).
 struct TrialResult {
   std::string world;    // "room", "corridor", "forest"
@@ -106,6 +115,7 @@ struct TrialResult {
   // Not part of the JSON record; for pictures.
   std::vector<TrialSample> path;
   std::optional<Eigen::Vector3d> collision_point;
+  std::vector<TrialPlanEvent> plans;  // when TrialSpec::record_plans
 };
 
 // Runs one trial. Throws henav::Error(InvalidArgument) for a bad spec; every other outcome is in

@@ -236,6 +236,70 @@ TEST(Replanner, BacksOffWhileNoPlanExists) {
   EXPECT_NE(bad.validate().message().find("retry_interval"), std::string::npos);
 }
 
+// ReplanStep::attempts: one record per plan() call, in order, the adopted one last and only when
+// the update replanned; a failed update lists its fallback stages.
+void check_attempts(const ReplanStep& step, int calls, double now, const Replanner& rp) {
+  ASSERT_EQ(static_cast<int>(step.attempts.size()), calls);
+  EXPECT_EQ(step.planned, calls > 0);
+  for (std::size_t i = 0; i < step.attempts.size(); ++i) {
+    const PlanAttempt& a = step.attempts[i];
+    EXPECT_GE(a.stage, 0);
+    EXPECT_LE(a.stage, 2);
+    if (i > 0) {
+      EXPECT_GT(a.stage, step.attempts[i - 1].stage);  // one try per stage, in order
+    }
+    EXPECT_TRUE(a.target.p.allFinite());
+    EXPECT_EQ(a.adopted, step.replanned && i + 1 == step.attempts.size());
+    if (!a.adopted) continue;
+    const Trajectory& tr = rp.trajectory();
+    EXPECT_NEAR(a.duration, tr.end_time() - now, 1e-9);
+    EXPECT_TRUE(a.end.isApprox(tr.sample(tr.end_time()).p));
+    EXPECT_TRUE(a.extent.contains(a.end));
+    EXPECT_TRUE(a.extent.contains(tr.sample(now).p));
+    EXPECT_TRUE(a.extent.contains(tr.sample(0.5 * (now + tr.end_time())).p));
+    EXPECT_GE(a.fly_time, 0.0);
+    EXPECT_LE(a.fly_time, a.duration + 1e-9);
+  }
+}
+
+TEST(Replanner, RecordsEveryPlanCallOfAnUpdate) {
+  const test::AgScene s = test::make_ag_scene(sim::WorldKind::Room, 1, 6.0);
+  Replanner rp;
+  Goal g;
+  g.p = s.goal;
+  ASSERT_TRUE(rp.set_goal(g).is_ok());
+  State odom = resting_at(s.start);
+  int adopted = 0, flown = 0;
+  for (double t = 0.0; t < 60.0 && !rp.goal_reached(); t += 0.02) {
+    const int before = rp.stats().plan_calls;
+    const ReplanStep step = rp.update(t, odom, *s.grid);
+    check_attempts(step, rp.stats().plan_calls - before, t, rp);
+    for (const PlanAttempt& a : step.attempts) {
+      adopted += a.adopted ? 1 : 0;
+      flown += a.adopted && a.fly_time > 0.0 ? 1 : 0;
+    }
+    odom = to_state(rp.setpoint(t + 0.02));
+  }
+  EXPECT_TRUE(rp.goal_reached());
+  EXPECT_EQ(adopted, rp.stats().new_trajectories + rp.stats().replans);
+  EXPECT_GE(flown, 1);  // the room's barrier is flown over
+
+  // Boxed in: every stage fails, nothing is adopted.
+  const Aabb region{V3(-1, -3, 0), V3(10, 3, 2.6)};
+  const auto boxed = test::grid_from_world(
+      test::box_world({{V3(1.0, -3.5, 0.0), V3(1.2, 3.5, 2.6)}, {V3(-0.6, -3.5, 0.0), V3(-0.4, 3.5, 2.6)}}, region),
+      region);
+  Replanner stuck = fail_fast_replanner(ReplannerParams{}, V3(8, 0, 0.1));
+  const ReplanStep step = stuck.update(0.0, resting_at(V3(0, 0, 0.1)), *boxed);
+  EXPECT_FALSE(step.replanned);
+  check_attempts(step, stuck.stats().plan_calls, 0.0, stuck);
+  EXPECT_GE(step.attempts.size(), 2u);
+  for (const PlanAttempt& a : step.attempts) {
+    EXPECT_FALSE(has_path(a.status) && a.duration > 0.0 && a.adopted);
+    EXPECT_FALSE(a.message.empty());
+  }
+}
+
 // Driving, then boxed in by walls far enough ahead that the hit is more than emergency_time
 // away: every replan fails. While the current trajectory is still safe the retries back off
 // (EGO retried in every update); the robot still stops before the wall.

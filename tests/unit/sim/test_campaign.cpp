@@ -510,3 +510,33 @@ TEST(Jsonl, Files) {
   expect_error([] { read_jsonl_file("/nonexistent/dir/trials.jsonl"); }, ErrorCode::IoError, "cannot open");
   expect_error([&] { write_jsonl_file("/nonexistent/dir/trials.jsonl", rs); }, ErrorCode::IoError, "cannot open");
 }
+
+TEST(PlanTrace, OneFlatObjectPerPlanCall) {
+  TrialPlanEvent e;
+  e.t = 1.25;
+  henav::plan::PlanAttempt& a = e.attempt;
+  a.stage = 2;
+  a.start.p = Eigen::Vector3d(-14, 0.5, 0.1);
+  a.start.v = Eigen::Vector3d(3, 4, 0);
+  a.start.mode = henav::plan::Mode::Ground;
+  a.target.p = Eigen::Vector3d(-6.5, 0, 0.1);
+  a.status = henav::plan::PlanStatus::ApproximateSuccess;
+  a.adopted = true;
+  a.duration = 6;
+  a.fly_time = 1.5;
+  a.end = Eigen::Vector3d(-7.75, -0.25, 0.1);
+  a.extent = {Eigen::Vector3d(-14, -0.25, 0.1), Eigen::Vector3d(-7.75, 0.5, 1.25)};
+  a.message = "fit \"front end\"";
+  EXPECT_EQ(to_json(e),
+            "{\"t\":1.25,\"stage\":2,\"start_x\":-14,\"start_y\":0.5,\"start_z\":0.1,\"start_speed\":5,"
+            "\"start_mode\":\"Ground\",\"target_x\":-6.5,\"target_y\":0,\"target_z\":0.1,"
+            "\"status\":\"ApproximateSuccess\",\"adopted\":true,\"duration_s\":6,\"fly_time_s\":1.5,"
+            "\"end_x\":-7.75,\"end_y\":-0.25,\"end_z\":0.1,\"min_x\":-14,\"min_y\":-0.25,\"min_z\":0.1,"
+            "\"max_x\":-7.75,\"max_y\":0.5,\"max_z\":1.25,\"message\":\"fit \\\"front end\\\"\"}");
+  TrialResult r;
+  r.world = "corridor";
+  r.seed = 75;
+  r.method = "ag";
+  r.sensing = "camera";
+  EXPECT_EQ(trial_trace_filename(r), "corridor-75-ag-camera.plans.jsonl");
+}
