@@ -8,6 +8,7 @@
 
 #include "henav/core/assert.hpp"
 #include "henav/core/error.hpp"
+#include "henav/core/floor_int.hpp"
 
 namespace henav::map {
 
@@ -45,11 +46,7 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 bool open_unit(double p) { return p > 0.0 && p < 1.0; }
 
 // floor() to int, saturating far outside any window (and NaN) instead of overflowing.
-int to_cell(double x) {
-  const double f = std::floor(x);
-  if (f >= -1e9 && f <= 1e9) return static_cast<int>(f);
-  return f > 0.0 ? 1000000000 : -1000000000;
-}
+int to_cell(double x) { return floor_to_int(x); }
 
 }  // namespace
 
@@ -366,12 +363,8 @@ CellState LocalMap::cell_state(const Eigen::Vector3i& index, Predictions predict
 }
 
 std::ptrdiff_t LocalMap::point_index(const Eigen::Vector3d& p) const {
-  // Bounds are checked in floating point first, so NaN and huge values never reach the casts.
-  const double q0 = std::floor(p.x() * inv_res_) - origin_[0];
-  const double q1 = std::floor(p.y() * inv_res_) - origin_[1];
-  const double q2 = std::floor(p.z() * inv_res_) - origin_[2];
-  if (!(q0 >= 0.0 && q0 < n_[0] && q1 >= 0.0 && q1 < n_[1] && q2 >= 0.0 && q2 < n_[2])) return -1;
-  return unchecked_index(static_cast<int>(q0), static_cast<int>(q1), static_cast<int>(q2));
+  // floor_to_int saturates NaN and huge values far outside any window.
+  return storage_index(floor_to_int(p.x() * inv_res_), floor_to_int(p.y() * inv_res_), floor_to_int(p.z() * inv_res_));
 }
 
 CellState LocalMap::state(const Eigen::Vector3d& p, Predictions predictions) const {

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "henav/core/floor_int.hpp"
+
 namespace henav::plan::detail {
 namespace {
 
@@ -22,7 +24,7 @@ int cover(int lo, int hi, int c, int* out) {
   return n;
 }
 
-int cell_floor(double v, double res) { return static_cast<int>(std::floor(v / res + kCellBias)); }
+int cell_floor(double v, double inv_res) { return floor_to_int(v * inv_res + kCellBias); }
 
 }  // namespace
 
@@ -30,7 +32,8 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
   map_ = &map;
   cfg_ = config;
   res_ = map.resolution() > 0.0 ? map.resolution() : 0.1;
-  floor_cell_ = cell_floor(cfg_.floor_height, res_);
+  inv_res_ = 1.0 / res_;
+  floor_cell_ = cell_floor(cfg_.floor_height, inv_res_);
   evaluations_ = 0;
   lookups_ = 0;
   unknown_mask_.clear();
@@ -41,8 +44,8 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
     return;
   }
   for (int a = 0; a < 3; ++a) {
-    cell_lo_[a] = cell_floor(b.min[a], res_);
-    cell_hi_[a] = cell_floor(b.max[a], res_);
+    cell_lo_[a] = cell_floor(b.min[a], inv_res_);
+    cell_hi_[a] = cell_floor(b.max[a], inv_res_);
     cell_last_[a] = static_cast<int>(std::floor(b.max[a] / res_ - kCellBias));
     const double d = 2.0 * cfg_.reach[a] / res_;
     ext0_[a] = std::max(0, static_cast<int>(std::floor(d - 1e-6)));
@@ -73,8 +76,8 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
 
 bool BodyClearance::range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const {
   for (int a = 0; a < 3; ++a) {
-    lo[a] = static_cast<int>(std::floor((p[a] - cfg_.reach[a]) / res_ - 1e-9));
-    hi[a] = static_cast<int>(std::floor((p[a] + cfg_.reach[a]) / res_ + 1e-9));
+    lo[a] = floor_to_int((p[a] - cfg_.reach[a]) * inv_res_ - 1e-9);
+    hi[a] = floor_to_int((p[a] + cfg_.reach[a]) * inv_res_ + 1e-9);
   }
   // The floor is handled by the z >= ground_z rule.
   lo.z() = std::max(lo.z(), floor_cell_);
@@ -166,7 +169,7 @@ void BodyClearance::fill_unknown_mask() {
 
 bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c(cell_floor(p.x(), res_), cell_floor(p.y(), res_), cell_floor(p.z(), res_));
+  const Eigen::Vector3i c(cell_floor(p.x(), inv_res_), cell_floor(p.y(), inv_res_), cell_floor(p.z(), inv_res_));
   if (cfg_.outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
     return false;
   Eigen::Vector3i lo, hi;
@@ -177,7 +180,7 @@ bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
 bool BodyClearance::free(const Eigen::Vector3d& p, bool outside_is_blocked) {
   ++lookups_;
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c(cell_floor(p.x(), res_), cell_floor(p.y(), res_), cell_floor(p.z(), res_));
+  const Eigen::Vector3i c(cell_floor(p.x(), inv_res_), cell_floor(p.y(), inv_res_), cell_floor(p.z(), inv_res_));
   if (outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
     return false;
   Eigen::Vector3i lo, hi;

@@ -51,15 +51,27 @@ int solve_depressed_quartic(double p, double q, double r, double roots[4]) {
     return n;
   }
   // Resolvent 8m^3 + 8p m^2 + (2p^2 - 8r) m - q^2 = 0 has a root m > 0 (g(0) = -q^2 < 0).
-  auto g = [&](double m) { return ((8.0 * m + 8.0 * p) * m + (2.0 * p * p - 8.0 * r)) * m - q * q; };
+  // Newton's method kept inside a bracket [lo, hi] with g(lo) < 0 <= g(hi), bisecting where a
+  // step would leave it (the search's hot path: plain bisection took ~60 halvings per solve).
+  const double c1 = 2.0 * p * p - 8.0 * r;
+  auto g = [&](double m) { return ((8.0 * m + 8.0 * p) * m + c1) * m - q * q; };
+  auto dg = [&](double m) { return (24.0 * m + 16.0 * p) * m + c1; };
   double lo = 0.0, hi = 1.0;
   for (int i = 0; i < 400 && g(hi) < 0.0; ++i) hi *= 2.0;
+  double m = hi;
   for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    if (mid <= lo || mid >= hi) break;
-    (g(mid) < 0.0 ? lo : hi) = mid;
+    const double gm = g(m);
+    if (gm == 0.0) break;
+    (gm < 0.0 ? lo : hi) = m;
+    const double d = dg(m);
+    double next = d > 0.0 ? m - gm / d : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (next <= lo || next >= hi || std::abs(next - m) <= 4.0 * std::numeric_limits<double>::epsilon() * m) {
+      m = next > lo && next < hi ? next : m;
+      break;
+    }
+    m = next;
   }
-  const double m = 0.5 * (lo + hi);
   if (!(m > 0.0)) return 0;
   const double s = std::sqrt(2.0 * m);
   const double a = 0.5 * p + m;

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -111,6 +112,29 @@ TEST(HybridAStar, QuarticRootsSatisfyTheEquation) {
     for (int i = 0; i < n; ++i) {
       const double x = roots[i];
       EXPECT_NEAR(((x * x + c[0]) * x + c[1]) * x + c[2], 0.0, 1e-7 * (1 + std::pow(std::abs(x), 4)));
+    }
+  }
+}
+
+TEST(HybridAStar, QuarticFindsEveryRealRootOfSeededQuartics) {
+  // x^4 + p x^2 + q x + r from four real roots summing to zero (Vieta), over many scales.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 2000; ++k) {
+    const double scale = std::pow(10.0, (k % 7) - 3);
+    double x[4] = {u(rng) * scale, u(rng) * scale, u(rng) * scale, 0.0};
+    x[3] = -(x[0] + x[1] + x[2]);
+    const double p = x[0] * x[1] + x[0] * x[2] + x[0] * x[3] + x[1] * x[2] + x[1] * x[3] + x[2] * x[3];
+    const double q = -(x[0] * x[1] * x[2] + x[0] * x[1] * x[3] + x[0] * x[2] * x[3] + x[1] * x[2] * x[3]);
+    const double r = x[0] * x[1] * x[2] * x[3];
+    double roots[4];
+    const int n = detail::solve_depressed_quartic(p, q, r, roots);
+    ASSERT_EQ(n, 4) << "case " << k;
+    for (const double want : x) {
+      double err = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < n; ++i) err = std::min(err, std::abs(roots[i] - want));
+      // Close roots are ill-conditioned (error ~ sqrt(eps) x their scale); distinct ones are tight.
+      EXPECT_LE(err, 2e-6 * scale) << "case " << k << " root " << want;
     }
   }
 }
@@ -694,8 +718,9 @@ TEST(HybridAStar, DrivesThroughSeenSpaceNearTheStartWhenAskedTo) {
   EXPECT_EQ(unseen_samples(r), 0);
   for (const PathSample& s : r.sample(0.02)) {
     EXPECT_EQ(s.mode, Mode::Ground);
-    if (s.p.x() > 0.5 - reach && s.p.x() < 1.3 + reach)
+    if (s.p.x() > 0.5 - reach && s.p.x() < 1.3 + reach) {
       EXPECT_GE(std::abs(s.p.y()), 0.6 + reach - 0.1) << "its body box stays out of the block (one cell of rounding)";
+    }
   }
   expect_valid_path(r, sc.world, p, params);
 }

@@ -86,6 +86,7 @@ class HENAV_API BodyClearance {
   const map::OccupancyQuery* map_ = nullptr;
   BodyClearanceConfig cfg_{};
   double res_ = 0.1;
+  double inv_res_ = 10.0;  // 1 / res_: the hot queries multiply (a division per axis cost ~10 % of a search)
   int floor_cell_ = 0;
   Eigen::Vector3i cell_lo_ = Eigen::Vector3i::Zero(), cell_hi_ = Eigen::Vector3i::Zero();
   Eigen::Vector3i cell_last_ = Eigen::Vector3i::Zero();  // last cell inside the bounds
