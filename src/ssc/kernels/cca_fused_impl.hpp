@@ -5,7 +5,8 @@
 // units cannot leak AVX code into other objects through the one-definition rule.
 //
 // Data is "HCW": for each image row a [C][rs] slab (wp pixels used per channel row), so one
-// vector holds S::kLanes neighbouring pixels of one channel and every step is a vertical FMA (no horizontal sums):
+// vector holds S::kLanes neighbouring pixels of one channel and every step is a vertical FMA
+// (no horizontal sums):
 //   column energy  E[h'][w]  += Q[h][c][w]  * K[h'][c][w]
 //   row energy     E[H+w'][w] += K[h][c][w'] * Q[h][c][w]        (broadcast K)
 //   aggregation    O[c][w] += P[h'][w] * V[h'][c][w] + P[H+w'][w] * V[h][c][w']
