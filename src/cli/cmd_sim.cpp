@@ -160,7 +160,8 @@ void run_sim(const SimArgs& args) {
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec || !std::filesystem::is_directory(dir))
-      throw Error(ErrorCode::IoError, "cannot create directory" + (ec ? ": " + ec.message() : std::string()), dir);
+      throw Error(ErrorCode::IoError, "cannot create directory" + (ec ? ": " + ec.message() : std::string()),
+                  dir);
   }
 
   sim::CampaignOptions options;
@@ -194,7 +195,8 @@ void run_sim(const SimArgs& args) {
       ++pictures;
     }
     if (!args.trace_dir.empty()) {
-      const std::string path = (std::filesystem::path(args.trace_dir) / sim::trial_trace_filename(r)).string();
+      const std::string path =
+          (std::filesystem::path(args.trace_dir) / sim::trial_trace_filename(r)).string();
       std::ofstream trace(path, std::ios::binary | std::ios::trunc);
       for (const sim::TrialPlanEvent& e : r.plans) trace << sim::to_json(e) << '\n';
       if (!trace) throw Error(ErrorCode::IoError, "cannot write", path);

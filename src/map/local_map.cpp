@@ -364,7 +364,8 @@ CellState LocalMap::cell_state(const Eigen::Vector3i& index, Predictions predict
 
 std::ptrdiff_t LocalMap::point_index(const Eigen::Vector3d& p) const {
   // floor_to_int saturates NaN and huge values far outside any window.
-  return storage_index(floor_to_int(p.x() * inv_res_), floor_to_int(p.y() * inv_res_), floor_to_int(p.z() * inv_res_));
+  return storage_index(floor_to_int(p.x() * inv_res_), floor_to_int(p.y() * inv_res_),
+                       floor_to_int(p.z() * inv_res_));
 }
 
 CellState LocalMap::state(const Eigen::Vector3d& p, Predictions predictions) const {

@@ -85,6 +85,10 @@ bool BodyClearance::range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::
   return true;
 }
 
+Eigen::Vector3i BodyClearance::cell_of(const Eigen::Vector3d& p) const {
+  return {cell_floor(p.x(), inv_res_), cell_floor(p.y(), inv_res_), cell_floor(p.z(), inv_res_)};
+}
+
 bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
   ++evaluations_;
   const int c = cfg_.inflation_cells;
@@ -169,7 +173,7 @@ void BodyClearance::fill_unknown_mask() {
 
 bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c(cell_floor(p.x(), inv_res_), cell_floor(p.y(), inv_res_), cell_floor(p.z(), inv_res_));
+  const Eigen::Vector3i c = cell_of(p);
   if (cfg_.outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
     return false;
   Eigen::Vector3i lo, hi;
@@ -180,7 +184,7 @@ bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
 bool BodyClearance::free(const Eigen::Vector3d& p, bool outside_is_blocked) {
   ++lookups_;
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c(cell_floor(p.x(), inv_res_), cell_floor(p.y(), inv_res_), cell_floor(p.z(), inv_res_));
+  const Eigen::Vector3i c = cell_of(p);
   if (outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
     return false;
   Eigen::Vector3i lo, hi;

@@ -63,14 +63,14 @@ int solve_depressed_quartic(double p, double q, double r, double roots[4]) {
     const double gm = g(m);
     if (gm == 0.0) break;
     (gm < 0.0 ? lo : hi) = m;
+    const double mid = 0.5 * (lo + hi);
+    if (mid <= lo || mid >= hi) break;  // the bracket is two neighbouring doubles
     const double d = dg(m);
-    double next = d > 0.0 ? m - gm / d : 0.5 * (lo + hi);
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    if (next <= lo || next >= hi || std::abs(next - m) <= 4.0 * std::numeric_limits<double>::epsilon() * m) {
-      m = next > lo && next < hi ? next : m;
-      break;
-    }
+    double next = d > 0.0 ? m - gm / d : mid;
+    if (!(next > lo && next < hi)) next = mid;
+    const bool converged = std::abs(next - m) <= 4.0 * std::numeric_limits<double>::epsilon() * m;
     m = next;
+    if (converged) break;
   }
   if (!(m > 0.0)) return 0;
   const double s = std::sqrt(2.0 * m);

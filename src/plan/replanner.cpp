@@ -310,7 +310,8 @@ struct Replanner::Impl {
     return r;
   }
 
-  static PlanAttempt attempt(int stage, const State& start, const Goal& target, const PlanResult& r, double now) {
+  static PlanAttempt attempt(int stage, const State& start, const Goal& target, const PlanResult& r,
+                             double now) {
     PlanAttempt a;
     a.stage = stage;
     a.start = start;

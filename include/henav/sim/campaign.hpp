@@ -69,7 +69,7 @@ struct HENAV_API CampaignOptions {
   TrialRunner runner;         // empty = run_trial
   ProgressCallback progress;  // optional
   ResultSink sink;            // optional
-  bool keep_paths = true;     // false: drop TrialResult::path and ::plans after the sink has seen them (saves memory)
+  bool keep_paths = true;     // false: drop TrialResult::path and ::plans once the sink has seen them (memory)
 };
 
 // The identity fields (world, seed, method, sensing) of a spec, filled into an otherwise empty result.

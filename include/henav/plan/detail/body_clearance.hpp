@@ -78,6 +78,7 @@ class HENAV_API BodyClearance {
 
  private:
   bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const;  // the cell holding p
   bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
   bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
   bool any_unknown_cell(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;  // asks the map

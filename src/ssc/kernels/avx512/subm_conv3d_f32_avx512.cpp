@@ -109,11 +109,11 @@ void finish_rows(const SubmConvArgs& a, std::int64_t r0, std::int64_t r1) noexce
 }
 
 // Threads own equal ranges of output rows for the centre (identity) pass and the epilogue. Per
-// offset, either each thread takes the pairs that write into its own rows (by_rows: the
-// rulebook's outputs ascend per offset, found by binary search, so no barrier is needed; 26 per
-// conv otherwise, and with sleeping OpenMP waits each costs a wake-up), block by block of rows,
-// or the offset's pairs are split evenly with a barrier between offsets (any rulebook). Either way each output's
-// offsets add in the same order, so the result does not depend on the split.
+// offset, either each thread takes the pairs that write into its own rows, block by block of
+// rows (by_rows: the rulebook's outputs ascend per offset, found by binary search, so no barrier
+// is needed; 26 per conv otherwise, and with sleeping OpenMP waits each costs a wake-up), or the
+// offset's pairs are split evenly with a barrier between offsets (any rulebook). Either way each
+// output's offsets add in the same order, so the result does not depend on the split.
 void body(const SubmConvArgs& a, int tid, int nt, bool by_rows) noexcept {
   const Rulebook& rb = *a.rulebook;
   const int cout = a.cout, centre = rb.centre();
