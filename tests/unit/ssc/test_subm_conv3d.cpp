@@ -265,12 +265,11 @@ TEST(SubmConv3d, Avx512KernelMatchesReference) {
 // offset; the AVX-512 kernel then splits the outputs by row range with no barriers. Shuffled rows
 // keep the per-offset split. Both equal the 1-thread result bit for bit (the offsets add in the
 // same order per output) and match the oracle.
-TEST(SubmConv3d, Avx512RowSplitOnSortedRows) {
-  if (detect_isa() != Isa::Avx512) GTEST_SKIP() << "no AVX-512";
+namespace {
+void check_row_split(const GridExtent& e, unsigned seed_offset) {
   const unsigned seed = test_seed();
   SCOPED_TRACE("seed " + std::to_string(seed));
-  std::mt19937 rng(seed + 11);
-  const GridExtent e{2, 17, 14, 9};
+  std::mt19937 rng(seed + seed_offset);
   const auto shuffled = random_set(rng, e, 0.1);
   std::vector<Coord> coords;
   for (std::int64_t r = 0; r < shuffled->size(); ++r) coords.push_back(shuffled->coord(r));
@@ -310,4 +309,17 @@ TEST(SubmConv3d, Avx512RowSplitOnSortedRows) {
       EXPECT_LE(err, 1e-4) << "threads " << threads;
     }
   }
+}
+}  // namespace
+
+TEST(SubmConv3d, Avx512RowSplitOnSortedRows) {
+  if (detect_isa() != Isa::Avx512) GTEST_SKIP() << "no AVX-512";
+  check_row_split(GridExtent{2, 17, 14, 9}, 11);
+}
+
+// ~2900 rows: more than one L2 block of output rows (1024 at 32 channels) per thread, so the
+// blocked schedule's block boundaries are crossed on 1, 2 and 3 threads.
+TEST(SubmConv3d, Avx512RowBlocksOnManySortedRows) {
+  if (detect_isa() != Isa::Avx512) GTEST_SKIP() << "no AVX-512";
+  check_row_split(GridExtent{1, 48, 40, 15}, 12);
 }
