@@ -159,7 +159,7 @@ def henav_cca_ms(a, name):
     """Mean ms per run of henav_ssc_bench's CCA/<name> on the best ISA it registers, THREADS threads."""
     import json
     env = {k: v for k, v in os.environ.items() if k != "GLIBC_TUNABLES"}
-    for isa in ("avx512", "avx2", "scalar"):
+    for isa in ("avx512", "avx2"):  # the ISAs bench_cca.cpp registers
         out = subprocess.run([a.cca_bench, f"--benchmark_filter=^CCA/{name}/{isa}/t{a.threads}/",
                               "--benchmark_format=json", "--benchmark_min_time=0.3"],
                              capture_output=True, text=True, env=env, check=True).stdout
