@@ -229,6 +229,9 @@ std::vector<PathSample> SearchResult::sample(double dt) const {
     out.push_back(segments[seg].evaluate(t - segments[seg].t0));
   }
   if (out.empty() || out.back().t < T - 1e-9) out.push_back(segments.back().end());
+  // The start is in the start's mode: a path that takes off (lands) at once then counts that
+  // switch (the first segment alone would give t = 0 its own mode).
+  if (!path.empty()) out.front().mode = path.front().mode;
   return out;
 }
 

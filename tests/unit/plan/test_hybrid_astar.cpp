@@ -233,6 +233,30 @@ TEST(HybridAStar, SegmentsEvaluateContinuously) {
   EXPECT_NEAR(std::atan2(mid.v.y(), mid.v.x()), 0.3 + 0.4, 1e-12);  // velocity along the heading
 }
 
+// A path whose first primitive is a take-off: its samples start in the start's mode, so the
+// take-off is counted (it used to start in the first segment's mode and drop that switch).
+TEST(HybridAStar, SamplesOfAPathThatTakesOffAtOnceCountTheTakeOff) {
+  SearchResult r;
+  r.status = PlanStatus::Success;
+  PathSegment s;
+  s.kind = SegmentKind::Polynomial;
+  s.mode = Mode::Aerial;
+  s.p0 = V3(0, 0, kGround);
+  s.c2 = V3(0.5, 0.0, 1.0);  // accelerates forward and up
+  s.duration = 1.0;
+  r.segments = {s};
+  PathSample start = s.evaluate(0.0);
+  start.mode = Mode::Ground;
+  r.path = {start, s.end()};
+  const std::vector<PathSample> samples = r.sample(0.05);
+  ASSERT_GE(samples.size(), 3u);
+  EXPECT_EQ(samples.front().mode, Mode::Ground);
+  EXPECT_EQ(samples[1].mode, Mode::Aerial);
+  const EnergyBreakdown e = energy_breakdown(EnergyModel{}, samples);
+  EXPECT_EQ(e.takeoffs, 1);
+  EXPECT_EQ(e.landings, 0);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Searches on synthetic scenes, checked against the true world
 
