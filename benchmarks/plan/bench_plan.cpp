@@ -136,10 +136,12 @@ struct Stats {
     if (r.status == PlanStatus::Success) ++exact;
     if (r.used_fallback) ++fallback;
     if (std::getenv("HENAV_BENCH_VERBOSE"))
-      std::fprintf(stderr, "%s pair %zu: %s%s (%s) fe %.2f ms (%zu exp) opt %.2f ms (%zu guide exp) total %.2f ms\n",
+      std::fprintf(stderr,
+                   "%s pair %zu: %s%s (%s) fe %.2f ms (%zu exp, ground field %.2f ms) opt %.2f ms (%zu guide exp) "
+                   "total %.2f ms\n",
                    scene, idx, std::string(henav::plan::to_string(r.status)).c_str(), touch ? " CONTACT" : "",
-                   r.message.c_str(), r.timings.front_end_ms, r.search.expansions, r.timings.optimize_ms,
-                   r.optimize.guide_expansions, r.timings.total_ms);
+                   r.message.c_str(), r.timings.front_end_ms, r.search.expansions, r.search.ground_field_ms,
+                   r.timings.optimize_ms, r.optimize.guide_expansions, r.timings.total_ms);
   }
   void report(benchmark::State& state, std::size_t pairs) const {
     const double n = std::max(1, calls);
@@ -175,6 +177,9 @@ henav::plan::AgPlannerParams bench_params() {
   if (const char* e = std::getenv("HENAV_BENCH_OPTIMIZE")) p.optimize = std::atoi(e) != 0;
   if (const char* e = std::getenv("HENAV_BENCH_NEAR_END")) p.front_end.near_end_distance = std::atof(e);
   if (const char* e = std::getenv("HENAV_BENCH_LAZY")) p.front_end.lazy_collision_check = std::atoi(e) != 0;
+  if (const char* e = std::getenv("HENAV_BENCH_GROUND_FIELD")) p.front_end.ground_distance_heuristic = std::atoi(e) != 0;
+  if (const char* e = std::getenv("HENAV_BENCH_GROUND_FIELD_AFTER"))
+    p.front_end.ground_field_expansions = static_cast<std::size_t>(std::atoi(e));
   if (const char* e = std::getenv("HENAV_BENCH_TAKEOFF")) p.front_end.takeoff_accel_samples = std::atoi(e);
   if (const char* e = std::getenv("HENAV_BENCH_ESCALATION"))
     p.front_end.escalation_expansions = static_cast<std::size_t>(std::atol(e));

@@ -14,6 +14,7 @@
 
 #include "henav/core/error.hpp"
 #include "henav/plan/detail/body_clearance.hpp"
+#include "henav/plan/detail/ground_field.hpp"
 #include "henav/plan/detail/hybrid_astar_math.hpp"
 
 namespace henav::plan {
@@ -292,6 +293,8 @@ struct HybridAStar::Impl {
   std::size_t used = 0;
   std::vector<HashSlot> table;
   detail::BodyClearance clearance;
+  detail::BodyClearance field_clearance;  // the search's, half a cell narrower (GroundDistanceField)
+  detail::GroundDistanceField field;
   std::uint32_t gen = 0;
   std::vector<std::pair<double, std::int32_t>> heap;
   std::vector<double> accel_set, takeoff_set, ground_accel_set, yaw_rate_set;  // accel sets are unit-scaled
@@ -313,6 +316,7 @@ struct HybridAStar::Impl {
   bool unknown_near = false;  // Unknown near the start blocks the body (unknown_near_radius)
   std::size_t body_checks_before = 0;  // clearance evaluations before the unknown-free reset
   double rho_h = 10.0;
+  double rho_air = 10.0;  // cost rate of flight: w_time + w_energy * fly / drive power
   double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
   double sample_spacing = 0.02;
@@ -355,6 +359,16 @@ struct HybridAStar::Impl {
   }
 
   bool point_free(const Eigen::Vector3d& p) { return clearance.free(p); }
+
+  // The ground-distance field for this search's goal (HybridAStarParams::ground_distance_heuristic):
+  // cells are asked with the search's clearance half a cell narrower and every unknown cell free,
+  // so the field never blocks a cell the search (or its unknown-free retry) could stand in.
+  void build_ground_field(const Aabb& bounds) {
+    const auto t0 = std::chrono::steady_clock::now();
+    field_clearance.reset(*map, detail::GroundDistanceField::config_for(clearance.config(), map_res));
+    field.build(field_clearance, bounds, map_res, ground_z, goal);
+    stats->ground_field_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
 
   // Drops the unknown_near_radius rule for the rest of this search.
   void unknown_is_free() {
@@ -483,9 +497,25 @@ struct HybridAStar::Impl {
 
   double heuristic(const Eigen::Vector3d& p, const Eigen::Vector3d& v, Mode mode) const {
     const double j = detail::obvp_cost(p, v, goal, Eigen::Vector3d::Zero(), rho_h, vmax).cost;
-    double h = lambda * (1.0 + params.tie_breaker) * j;
-    if (!params.tabv_compat && mode != goal_mode)
-      h += params.w_energy * params.energy.switch_energy(mode, goal_mode) / params.energy.drive_power_w;
+    double j_all = j, switches = 0.0;
+    if (field.built()) {  // goal_mode is Ground
+      const double fly = field.flight_distance(p);
+      if (fly > 0.0) {
+        // Outside the goal's ground component: fly at least `fly` (at flight power), then cover
+        // the rest of the straight-line distance at the cheapest; a ground node takes off first.
+        const double rest = std::max(0.0, (goal - p).head<2>().norm() - fly);
+        j_all = std::max(j, (rho_air * fly + rho_h * rest) / vmax);
+        if (mode == Mode::Ground)
+          switches = params.energy.switch_energy(Mode::Ground, Mode::Aerial) +
+                     params.energy.switch_energy(Mode::Aerial, Mode::Ground);
+      } else if (mode == Mode::Ground) {
+        const double d = field.distance(p);  // finite here
+        j_all = std::max(j, rho_h * d / vmax);  // at least d at top speed, at the cheapest power
+      }
+    }
+    double h = lambda * (1.0 + params.tie_breaker) * j_all;
+    if (!params.tabv_compat && mode != goal_mode) switches += params.energy.switch_energy(mode, goal_mode);
+    if (!params.tabv_compat && switches > 0.0) h += params.w_energy * switches / params.energy.drive_power_w;
     return h;
   }
 
@@ -866,6 +896,7 @@ struct HybridAStar::Impl {
     vmax = pb.limits.max_vel;
     amax = pb.limits.max_acc;
     rho_h = params.tabv_compat ? params.w_time : params.w_time + params.w_energy;  // ground power is the cheapest
+    rho_air = params.w_time + params.w_energy * params.energy.relative_power(Mode::Aerial);
     used = 0;
     pool_full = false;
     heap.clear();
@@ -993,6 +1024,8 @@ struct HybridAStar::Impl {
       return true;
     };
     if (!seed_root()) return done(PlanStatus::PoolExhausted, "node pool exhausted (pool_size)");
+    field.clear();
+    const bool field_wanted = params.ground_distance_heuristic && !params.tabv_compat && goal_mode == Mode::Ground;
     std::size_t phase_expansions = 0;  // expansions before this retry (boxed in / unknown free)
     std::size_t next_escalation = params.escalation_expansions;
 
@@ -1030,6 +1063,18 @@ struct HybridAStar::Impl {
       if (cur.state != NodeState::Open || f != cur.f) continue;  // stale heap entry
       if (!verify(idx)) {
         existing_dead(idx);
+        continue;
+      }
+      if (field_wanted && !field.built() && stats->expansions >= params.ground_field_expansions) {
+        // Not an easy search: bound the ground nodes' heuristic by the driving distance around
+        // the obstacles, and re-key the open set with it (the closed nodes stay closed).
+        build_ground_field(b);
+        heap.push_back({f, idx});  // cur is still open
+        for (auto& [key, i] : heap) {
+          Node& n = nodes[static_cast<std::size_t>(i)];
+          if (n.state == NodeState::Open && key == n.f) key = n.f = n.g + heuristic(n.p, n.v, n.mode);
+        }
+        std::make_heap(heap.begin(), heap.end(), std::greater<>());
         continue;
       }
       if (next_escalation > 0 && stats->expansions >= next_escalation && lambda < params.max_lambda_heu) {

@@ -98,6 +98,14 @@ struct HybridAStarParams {
   // Check a child's primitive for collision only when it is popped or competes for its voxel
   // (ours; same result as checking every child, far fewer checks). false: check every child.
   bool lazy_collision_check = true;
+  // Heuristic bounds from the floor (ours; docs/plan-frontend.md "Ground-distance heuristic"),
+  // when the goal is on the ground: a 2D Dijkstra over the floor cells the body can stand on,
+  // from the goal, gives a ground node the driving distance around the obstacles, and a node
+  // outside the goal's ground component the flight it needs before it can land and drive on
+  // (plus, on the ground, a take-off and a landing). Built once a search has made
+  // ground_field_expansions expansions (0: at the start); the open set is then re-keyed.
+  bool ground_distance_heuristic = true;
+  std::size_t ground_field_expansions = 300;
 
   // --- Energy (accumulated; HE-Nav paper §IV-A, planner-spec item 3) ---
   EnergyModel energy{};
@@ -188,6 +196,7 @@ struct SearchStats {
   bool reached_horizon = false;     // stopped at the horizon (ApproximateSuccess)
   bool unknown_near_fallback = false;  // no path kept out of unknown near the start: searched with unknown free
   bool boxed_in_retry = false;      // searched again with half-duration primitives (boxed_in_expansions)
+  double ground_field_ms = 0.0;     // time spent on the ground-distance field (ground_distance_heuristic)
   double horizon = 0.0;             // m, the horizon used: params.horizon, or less where the line
                                     // to the goal leaves the map's bounds first
   EnergyBreakdown energy{};         // of the returned path (trajectory_energy at 0.05 s)

@@ -356,6 +356,7 @@ TEST(HybridAStar, EscalationRestartsAHardSearchGreedier) {
   HybridAStarParams params;
   params.pool_size = 3000;
   params.escalation_expansions = 0;
+  params.ground_distance_heuristic = false;  // the escalation alone (the bound changes this search)
   const SearchResult fixed = HybridAStar(params).search(p);
   EXPECT_EQ(fixed.status, PlanStatus::PoolExhausted) << fixed.message;
   EXPECT_EQ(fixed.stats.escalations, 0);
