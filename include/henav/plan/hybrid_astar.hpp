@@ -22,9 +22,10 @@
 // HybridAStarParams::map_inflation_cells and body_margin.
 //
 // Memory: the node pool (pool_size nodes), the node hash table and the open-set heap are
-// allocated in the constructor, the body-clearance cache (detail::BodyClearance) at the first
-// search on a map of a new, larger size; search() allocates nothing for them afterwards (the
-// heap may grow past its reserved size, which is then kept).
+// allocated in the constructor, the body-clearance caches (detail::BodyClearance) and the
+// ground-distance field's arrays at the first search on a map of a new, larger size; search()
+// allocates nothing for them afterwards (the heaps may grow past their reserved size, which is
+// then kept).
 //
 // Collision checks are lazy by default (lazy_collision_check): a child is checked when popped or
 // when it competes for its voxel, which keeps exactly the nodes an eager check keeps. The returned
