@@ -501,8 +501,10 @@ struct HybridAStar::Impl {
     if (field.built()) {  // goal_mode is Ground
       const double fly = field.flight_distance(p);
       if (fly > 0.0) {
-        // Outside the goal's ground component: fly at least `fly` (at flight power), then cover
-        // the rest of the straight-line distance at the cheapest; a ground node takes off first.
+        // Outside the goal's ground component: `fly` (the distance to it) priced at flight
+        // power, the rest of the straight line at the cheapest; a ground node takes off and
+        // lands. More than a lower bound where the robot could drive towards that component
+        // first: measured better than the strict bound (docs/plan-frontend.md).
         const double rest = std::max(0.0, (goal - p).head<2>().norm() - fly);
         j_all = std::max(j, (rho_air * fly + rho_h * rest) / vmax);
         if (mode == Mode::Ground)

@@ -102,8 +102,9 @@ struct HybridAStarParams {
   // Heuristic bounds from the floor (ours; docs/plan-frontend.md "Ground-distance heuristic"),
   // when the goal is on the ground: a 2D Dijkstra over the floor cells the body can stand on,
   // from the goal, gives a ground node the driving distance around the obstacles, and a node
-  // outside the goal's ground component the flight it needs before it can land and drive on
-  // (plus, on the ground, a take-off and a landing). Built once a search has made
+  // outside the goal's ground component its distance to it priced as flight (an overestimate
+  // where it could drive part of the way; plus, on the ground, a take-off and a landing). Built
+  // once a search has made
   // ground_field_expansions expansions (0: at the start); the open set is then re-keyed.
   bool ground_distance_heuristic = true;
   std::size_t ground_field_expansions = 300;

@@ -10,9 +10,12 @@
 // half a cell smaller than the search's, so every position the search can stand on lies in a
 // free cell. distance() then divides the grid distance by the octile-to-Euclidean worst case
 // (1.0824) and subtracts two cells, so it never exceeds the length of a drivable path.
-// The cells the Dijkstra reaches are the goal's ground component: a robot anywhere else must
-// fly at least flight_distance() (the straight-line distance to the nearest such cell, a
-// chamfer transform that ignores obstacles, less one cell) before it can land and drive on.
+// The cells the Dijkstra reaches are the goal's ground component. flight_distance() is the
+// straight-line distance from p to the nearest such cell (a chamfer transform that ignores
+// obstacles, less one cell). It is NOT a lower bound on the flight: a robot may drive part of
+// the way first; the least flight is only the width of the band it cannot drive through. The
+// front end uses it as a deliberate overestimate (docs/plan-frontend.md, measured against that
+// strict bound).
 // Not thread-safe; the arrays are reused across builds.
 #include <cstdint>
 #include <utility>
@@ -37,8 +40,8 @@ class HENAV_API GroundDistanceField {
   // Lower bound (m) on the driving distance from p to the goal; +inf when no free cell path
   // joins p's cell to the goal (the robot must fly); 0 outside the bounds or before build().
   double distance(const Eigen::Vector3d& p) const;
-  // Lower bound (m, horizontal) on the flight from p into the goal's ground component: 0 in it,
-  // outside the bounds or before build().
+  // Straight-line distance (m, horizontal) from p to the goal's ground component, less one cell:
+  // 0 in it, outside the bounds or before build(). Not a lower bound on the flight (see above).
   double flight_distance(const Eigen::Vector3d& p) const;
   bool built() const { return built_; }
   void clear() { built_ = false; }
