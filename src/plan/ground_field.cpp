@@ -81,6 +81,7 @@ void GroundDistanceField::build(BodyClearance& clearance, const Aabb& bounds, do
       edge(nx_ - 1, iy);
     }
   }
+  if (heap_.empty()) return;  // no free cell to start from: no bounds (not "unreachable everywhere")
   std::make_heap(heap_.begin(), heap_.end(), std::greater<>());
   const float straight = static_cast<float>(res_), diagonal = static_cast<float>(res_ * std::sqrt(2.0));
   while (!heap_.empty()) {

@@ -511,8 +511,8 @@ struct HybridAStar::Impl {
           switches = params.energy.switch_energy(Mode::Ground, Mode::Aerial) +
                      params.energy.switch_energy(Mode::Aerial, Mode::Ground);
       } else if (mode == Mode::Ground) {
-        const double d = field.distance(p);  // finite here
-        j_all = std::max(j, rho_h * d / vmax);  // at least d at top speed, at the cheapest power
+        const double d = field.distance(p);  // finite for any cell a ground node can stand in
+        if (std::isfinite(d)) j_all = std::max(j, rho_h * d / vmax);  // d at top speed, cheapest power
       }
     }
     double h = lambda * (1.0 + params.tie_breaker) * j_all;

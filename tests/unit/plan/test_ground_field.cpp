@@ -96,6 +96,16 @@ TEST(GroundDistanceField, FullWidthWallNeedsAFlight) {
   EXPECT_DOUBLE_EQ(f.field.flight_distance(V3(0.0, 0.5, 1.5)), fly);
 }
 
+// A goal whose own cell is blocked gives no cell to start from: no field, rather than every
+// node "cut off" (which would make every ground heuristic infinite).
+TEST(GroundDistanceField, BlockedGoalCellBuildsNothing) {
+  const V3 goal(3.0, 0.0, kGround);
+  Field f({{V3(2.5, -0.5, 0.0), V3(3.5, 0.5, 1.0)}}, goal);
+  EXPECT_FALSE(f.field.built());
+  EXPECT_DOUBLE_EQ(f.field.distance(V3(0, 0, kGround)), 0.0);
+  EXPECT_DOUBLE_EQ(f.field.flight_distance(V3(0, 0, kGround)), 0.0);
+}
+
 TEST(GroundDistanceField, GoalOutsideTheBoundsIsReachedThroughTheEdge) {
   const V3 goal(20.0, 0.0, kGround);
   Field f({}, goal);
