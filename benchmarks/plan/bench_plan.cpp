@@ -168,7 +168,9 @@ struct Stats {
 // HENAV_BENCH_NEAR_END (front_end.near_end_distance), HENAV_BENCH_LAZY (0/1, front_end.lazy_collision_check),
 // HENAV_BENCH_TAKEOFF (front_end.takeoff_accel_samples), HENAV_BENCH_ESCALATION
 // (front_end.escalation_expansions; 0 = fixed lambda_heu), HENAV_BENCH_GUIDE_BUDGET
-// (optimizer.max_guide_expansions; 0 = none).
+// (optimizer.max_guide_expansions; 0 = none), HENAV_BENCH_GROUND_FIELD (0/1,
+// front_end.ground_distance_heuristic), HENAV_BENCH_GROUND_FIELD_AFTER
+// (front_end.ground_field_expansions).
 henav::plan::AgPlannerParams bench_params() {
   henav::plan::AgPlannerParams p;
   if (const char* e = std::getenv("HENAV_BENCH_DIST0")) p.optimizer.dist0 = std::atof(e);

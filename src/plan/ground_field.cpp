@@ -33,7 +33,6 @@ bool GroundDistanceField::free_cell(BodyClearance& c, int ix, int iy) {
   if (s == 0) {
     const Eigen::Vector3d p((x0_ + ix + 0.5) * res_, (y0_ + iy + 0.5) * res_, ground_z_);
     s = c.free(p, true) ? 1 : 2;
-    ++tested_;
   }
   return s == 1;
 }
@@ -41,7 +40,6 @@ bool GroundDistanceField::free_cell(BodyClearance& c, int ix, int iy) {
 void GroundDistanceField::build(BodyClearance& clearance, const Aabb& bounds, double res, double ground_z,
                                 const Eigen::Vector3d& goal) {
   built_ = false;
-  tested_ = 0;
   if (!(res > 0.0) || !bounds.min.allFinite() || !bounds.max.allFinite() || !goal.allFinite()) return;
   res_ = res;
   inv_res_ = 1.0 / res;
@@ -128,29 +126,25 @@ void GroundDistanceField::build(BodyClearance& clearance, const Aabb& bounds, do
   built_ = true;
 }
 
-int GroundDistanceField::cell_index(const Eigen::Vector3d& p) const {
+const float* GroundDistanceField::at(const std::vector<float>& grid, const Eigen::Vector3d& p) const {
+  if (!built_) return nullptr;
   const int ix = floor_to_int(p.x() * inv_res_ + kCellBias) - x0_;
   const int iy = floor_to_int(p.y() * inv_res_ + kCellBias) - y0_;
-  if (ix < 0 || iy < 0 || ix >= nx_ || iy >= ny_) return -1;
-  return iy * nx_ + ix;
+  if (ix < 0 || iy < 0 || ix >= nx_ || iy >= ny_) return nullptr;
+  return &grid[static_cast<std::size_t>(iy) * nx_ + ix];
 }
 
 double GroundDistanceField::flight_distance(const Eigen::Vector3d& p) const {
-  if (!built_) return 0.0;
-  const int i = cell_index(p);
-  if (i < 0) return 0.0;
-  const float d = to_component_[static_cast<std::size_t>(i)];
-  if (d == kUnreached) return 0.0;  // no cell reached at all: no bound
-  return std::max(0.0, static_cast<double>(d) / kOctileOverEuclid - res_);
+  const float* d = at(to_component_, p);
+  if (d == nullptr || *d == kUnreached) return 0.0;
+  return std::max(0.0, static_cast<double>(*d) / kOctileOverEuclid - res_);
 }
 
 double GroundDistanceField::distance(const Eigen::Vector3d& p) const {
-  if (!built_) return 0.0;
-  const int i = cell_index(p);
-  if (i < 0) return 0.0;
-  const float d = dist_[static_cast<std::size_t>(i)];
-  if (d == kUnreached) return std::numeric_limits<double>::infinity();
-  return std::max(0.0, static_cast<double>(d) / kOctileOverEuclid - 2.0 * res_);
+  const float* d = at(dist_, p);
+  if (d == nullptr) return 0.0;
+  if (*d == kUnreached) return std::numeric_limits<double>::infinity();
+  return std::max(0.0, static_cast<double>(*d) / kOctileOverEuclid - 2.0 * res_);
 }
 
 }  // namespace henav::plan::detail

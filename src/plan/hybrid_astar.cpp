@@ -516,8 +516,10 @@ struct HybridAStar::Impl {
       }
     }
     double h = lambda * (1.0 + params.tie_breaker) * j_all;
-    if (!params.tabv_compat && mode != goal_mode) switches += params.energy.switch_energy(mode, goal_mode);
-    if (!params.tabv_compat && switches > 0.0) h += params.w_energy * switches / params.energy.drive_power_w;
+    if (!params.tabv_compat) {  // (the field, and so its switches, exist only without tabv_compat)
+      if (mode != goal_mode) switches += params.energy.switch_energy(mode, goal_mode);
+      h += params.w_energy * switches / params.energy.drive_power_w;
+    }
     return h;
   }
 

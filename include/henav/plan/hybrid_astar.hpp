@@ -104,8 +104,8 @@ struct HybridAStarParams {
   // from the goal, gives a ground node the driving distance around the obstacles, and a node
   // outside the goal's ground component its distance to it priced as flight (an overestimate
   // where it could drive part of the way; plus, on the ground, a take-off and a landing). Built
-  // once a search has made
-  // ground_field_expansions expansions (0: at the start); the open set is then re-keyed.
+  // once a search has made ground_field_expansions expansions (0: at the start); the open set
+  // is then re-keyed.
   bool ground_distance_heuristic = true;
   std::size_t ground_field_expansions = 300;
 

@@ -45,18 +45,17 @@ class HENAV_API GroundDistanceField {
   double flight_distance(const Eigen::Vector3d& p) const;
   bool built() const { return built_; }
   void clear() { built_ = false; }
-  std::size_t cells_tested() const { return tested_; }
 
  private:
   bool free_cell(BodyClearance& c, int ix, int iy);
-  int cell_index(const Eigen::Vector3d& p) const;  // -1 outside the bounds
+  // The value of `grid` at p's cell; nullptr outside the bounds or before build().
+  const float* at(const std::vector<float>& grid, const Eigen::Vector3d& p) const;
   std::vector<float> dist_;
   std::vector<float> to_component_;  // chamfer distance to the nearest reached cell
   std::vector<std::uint8_t> state_;  // 0 untested, 1 free, 2 blocked
   std::vector<std::pair<float, int>> heap_;
   int x0_ = 0, y0_ = 0, nx_ = 0, ny_ = 0;
   double res_ = 0.1, inv_res_ = 10.0, ground_z_ = 0.0;
-  std::size_t tested_ = 0;
   bool built_ = false;
 };
 
