@@ -3,12 +3,16 @@
 // constructed once (its pool is reused, as in the replanner). Run with
 //   henav_plan_bench --benchmark_filter=HybridAStar --benchmark_repetitions=5
 // and read the median / p95 aggregates. Timings on a shared machine are noisy.
+// HENAV_BENCH_GROUND_FIELD (0/1, ground_distance_heuristic) and HENAV_BENCH_SEEN_BELOW (0/1,
+// unknown_near_below_in_flight) override the front end's defaults.
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
 
 #include <benchmark/benchmark.h>
+
+#include <cstdlib>
 
 #include "../../tests/unit/plan/plan_test_util.hpp"
 #include "henav/plan/hybrid_astar.hpp"
@@ -66,7 +70,11 @@ void run(benchmark::State& state, sim::WorldKind kind) {
   p.start.yaw = 0.0;
   p.goal.p = q.goal;
   p.map = q.grid.get();
-  HybridAStar planner;
+  // Front-end switches for A/B runs of the search alone (the names bench_plan.cpp reads too).
+  henav::plan::HybridAStarParams params;
+  if (const char* e = std::getenv("HENAV_BENCH_GROUND_FIELD")) params.ground_distance_heuristic = std::atoi(e) != 0;
+  if (const char* e = std::getenv("HENAV_BENCH_SEEN_BELOW")) params.unknown_near_below_in_flight = std::atoi(e) != 0;
+  HybridAStar planner(params);
   SearchResult r;
   for (auto _ : state) {
     r = planner.search(p);

@@ -170,7 +170,8 @@ struct Stats {
 // (front_end.escalation_expansions; 0 = fixed lambda_heu), HENAV_BENCH_GUIDE_BUDGET
 // (optimizer.max_guide_expansions; 0 = none), HENAV_BENCH_GROUND_FIELD (0/1,
 // front_end.ground_distance_heuristic), HENAV_BENCH_GROUND_FIELD_AFTER
-// (front_end.ground_field_expansions).
+// (front_end.ground_field_expansions), HENAV_BENCH_SEEN_BELOW (0/1,
+// front_end.unknown_near_below_in_flight).
 henav::plan::AgPlannerParams bench_params() {
   henav::plan::AgPlannerParams p;
   if (const char* e = std::getenv("HENAV_BENCH_DIST0")) p.optimizer.dist0 = std::atof(e);
@@ -182,6 +183,8 @@ henav::plan::AgPlannerParams bench_params() {
   if (const char* e = std::getenv("HENAV_BENCH_GROUND_FIELD")) p.front_end.ground_distance_heuristic = std::atoi(e) != 0;
   if (const char* e = std::getenv("HENAV_BENCH_GROUND_FIELD_AFTER"))
     p.front_end.ground_field_expansions = static_cast<std::size_t>(std::atoi(e));
+  if (const char* e = std::getenv("HENAV_BENCH_SEEN_BELOW"))
+    p.front_end.unknown_near_below_in_flight = std::atoi(e) != 0;
   if (const char* e = std::getenv("HENAV_BENCH_TAKEOFF")) p.front_end.takeoff_accel_samples = std::atoi(e);
   if (const char* e = std::getenv("HENAV_BENCH_ESCALATION"))
     p.front_end.escalation_expansions = static_cast<std::size_t>(std::atol(e));

@@ -933,6 +933,8 @@ struct HybridAStar::Impl {
                                      ? params.floor_height
                                      : (std::floor((ground_z + body_reach.z()) / map_res + 1e-9) + 1.0) * map_res;
         cc.unknown_box.max.z() = std::numeric_limits<double>::infinity();
+        if (pb.start.mode == Mode::Aerial && !params.unknown_near_below_in_flight)  // from the start's height up
+          cc.unknown_box.min.z() = std::max(cc.unknown_box.min.z(), pb.start.p.z() - body_reach.z());
         const Eigen::Vector3d half_cell = Eigen::Vector3d::Constant(0.5 * map_res);
         cc.unknown_exempt.min = pb.start.p - body_reach - half_cell;
         cc.unknown_exempt.max = pb.start.p + body_reach + half_cell;

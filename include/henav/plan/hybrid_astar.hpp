@@ -144,6 +144,12 @@ struct HybridAStarParams {
   // cut room collisions with an 8 Hz camera 4 -> 1 but dropped the corridor 98 -> 91 %
   // (docs/plan-frontend.md, "Seen ground near the start"). (ours)
   bool unknown_near_at_ground = false;
+  // In flight (an aerial start) the rule covers the space from the driving body up, as for a
+  // ground start. The forward camera never sees the floor below and just ahead, so a descent
+  // near the start goes back over floor seen earlier, and in-flight replans turn round.
+  // false: from the start's height less the body's half height up; measured worse (descents
+  // into unseen obstacles: docs/plan-frontend.md, "Seen space below a flight"). (ours)
+  bool unknown_near_below_in_flight = true;
   // Landings whose touchdown lies within unknown_near_radius of the start need the driving
   // body's box there seen (no Unknown cell), in the unknown-free fallback too: the camera never
   // sees the floor right below the robot. (ours)

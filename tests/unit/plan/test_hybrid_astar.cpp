@@ -781,6 +781,69 @@ TEST(HybridAStar, LandsNearTheStartOnlyOnSeenFloor) {
   expect_valid_path(r, sc.world, p, planner.params());
 }
 
+// Flying at 2 m with the space below and ahead unseen up to 1.7 m (a forward camera looks over
+// it), the goal on the seen floor past it: by default (unknown_near_below_in_flight) the rule
+// covers that space and the search turns back to descend behind the robot (the in-flight loops
+// of the corridor); without it the search descends straight through. Unseen space above the
+// start's height blocks either way.
+TEST(HybridAStar, InFlightTheSeenSpaceRuleTurnsDescentsBackUnlessItSparesTheSpaceBelow) {
+  const Scene sc = make_scene({}, kRegion);
+  const V3 lo(0.4, -3.0, 0.35), hi(1.2, 3.0, 1.7);
+  sc.grid->fill_box(lo, hi, map::CellState::Unknown);
+  sc.grid->finalize();
+  PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, 2.0), V3(1.4, 0, kGround));
+  p.start.mode = Mode::Aerial;
+  const double reach_xy = detail::body_reach(RobotBody{}, HybridAStarParams{}.body_margin).x();
+  // Flying samples whose body box (grown by the margin) meets the unseen block (driving under
+  // it is allowed either way: the rule starts above the driving body).
+  const auto in_block = [&](const SearchResult& r) {
+    int n = 0;
+    for (const PathSample& s : r.sample(0.02))
+      if (s.mode == Mode::Aerial && s.p.x() + reach_xy > lo.x() && s.p.x() - reach_xy < hi.x() &&
+          s.p.z() > lo.z() && s.p.z() < hi.z())
+        ++n;
+    return n;
+  };
+  const auto min_x = [](const SearchResult& r) {
+    double m = 0.0;
+    for (const PathSample& s : r.sample(0.02)) m = std::min(m, s.p.x());
+    return m;
+  };
+  HybridAStarParams below_params;
+  below_params.unknown_near_below_in_flight = false;
+  HybridAStar planner(below_params);
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  EXPECT_FALSE(r.stats.unknown_near_fallback);
+  EXPECT_GT(in_block(r), 0) << "descends through the unseen space below";
+  EXPECT_GT(min_x(r), -0.05) << "straight on";
+  expect_valid_path(r, sc.world, p, planner.params());
+
+  HybridAStar strict;
+  const SearchResult rs = strict.search(p);
+  ASSERT_EQ(rs.status, PlanStatus::Success) << rs.message;
+  EXPECT_FALSE(rs.stats.unknown_near_fallback);
+  EXPECT_EQ(in_block(rs), 0) << "its flying body box stays out of the block";
+  EXPECT_LT(min_x(rs), -0.3) << "it turns back to descend over the seen floor behind";
+  EXPECT_LT(r.stats.best_cost, rs.stats.best_cost) << "the way round costs more";
+
+  // The same block above the start: blocked in flight too, so the path goes under it.
+  const Scene above = make_scene({}, kRegion);
+  above.grid->fill_box(V3(0.4, -3.0, 1.1), V3(1.2, 3.0, 2.6), map::CellState::Unknown);
+  above.grid->finalize();
+  PlanningProblem q = ground_problem(*above.grid, V3(0, 0, 0.9), V3(1.8, 0, kGround));
+  q.start.mode = Mode::Aerial;
+  q.goal.mode = Mode::Aerial;
+  q.goal.p.z() = 2.2;
+  const SearchResult ra = planner.search(q);
+  ASSERT_EQ(ra.status, PlanStatus::Success) << ra.message;
+  EXPECT_FALSE(ra.stats.unknown_near_fallback);
+  for (const PathSample& s : ra.sample(0.02))
+    if (s.p.x() + reach_xy > 0.4 + 0.1 && s.p.x() - reach_xy < 1.2 - 0.1) {
+      EXPECT_LT(s.p.z(), 1.1) << "under the unseen block at x = " << s.p.x();
+    }
+}
+
 TEST(HybridAStar, TabvCompatStillFindsAPath) {
   const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
   const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
