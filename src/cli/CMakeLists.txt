@@ -1,4 +1,4 @@
-add_executable(henav_cli main.cpp cmd_demo.cpp cmd_world.cpp cmd_info.cpp cmd_sim.cpp cmd_report.cpp cmd_eval.cpp cmd_dataset.cpp cli_common.cpp)
+add_executable(henav_cli main.cpp cmd_demo.cpp cmd_world.cpp cmd_info.cpp cmd_sim.cpp cmd_report.cpp cmd_eval.cpp cmd_dataset.cpp cmd_replan.cpp cli_common.cpp)
 set_target_properties(henav_cli PROPERTIES
   OUTPUT_NAME henav
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")

@@ -32,5 +32,6 @@ void add_sim_command(CLI::App& app);
 void add_report_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_dataset_command(CLI::App& app);
+void add_replan_command(CLI::App& app);
 
 }  // namespace henav::cli

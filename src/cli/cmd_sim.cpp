@@ -34,6 +34,8 @@ struct SimArgs {
   std::string out;
   std::string svg_dir;
   std::string trace_dir;
+  std::vector<double> snapshot_times;
+  std::string snapshot_dir = "snapshots";
   double timeout_s = 0.0;  // 0: the TrialSpec default
   double camera_rate_hz = sim::TrialSpec{}.camera_rate_hz;
   std::string weights;
@@ -143,6 +145,8 @@ void run_sim(const SimArgs& args) {
   spec.base.geofence = args.geofence;
   spec.base.record_path = !args.svg_dir.empty();
   spec.base.record_plans = !args.trace_dir.empty();
+  spec.base.snapshot_times = args.snapshot_times;
+  spec.base.snapshot_dir = args.snapshot_dir;
   const sim::Shard shard = args.shard.empty() ? sim::Shard{} : sim::parse_shard(args.shard);
 
   const std::vector<sim::TrialSpec> all = sim::expand_campaign(spec);
@@ -155,7 +159,8 @@ void run_sim(const SimArgs& args) {
     out.open(args.out, std::ios::binary | std::ios::trunc);
     if (!out) throw Error(ErrorCode::IoError, "cannot open for writing", args.out);
   }
-  for (const std::string& dir : {args.svg_dir, args.trace_dir}) {
+  for (const std::string& dir :
+       {args.svg_dir, args.trace_dir, args.snapshot_times.empty() ? std::string() : args.snapshot_dir}) {
     if (dir.empty()) continue;
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
@@ -181,8 +186,9 @@ void run_sim(const SimArgs& args) {
   options.progress = [progress](std::size_t done, std::size_t, const sim::TrialResult& last) {
     progress->update(done, last);
   };
-  std::size_t pictures = 0, traces = 0;
+  std::size_t pictures = 0, traces = 0, snapshots = 0;
   options.sink = [&](std::size_t index, const sim::TrialResult& r) {
+    snapshots += r.snapshots.size();
     if (out.is_open()) {
       out << sim::to_json(r) << '\n';
       out.flush();
@@ -226,6 +232,9 @@ void run_sim(const SimArgs& args) {
   }
   if (!args.trace_dir.empty())
     std::printf("plan traces: %zu file%s in %s\n", traces, traces == 1 ? "" : "s", args.trace_dir.c_str());
+  if (!args.snapshot_times.empty())
+    std::printf("plan snapshots: %zu file%s in %s (henav replan FILE)\n", snapshots, snapshots == 1 ? "" : "s",
+                args.snapshot_dir.c_str());
 
   std::size_t errors = 0, successes = 0;
   for (const auto& r : results) {
@@ -274,6 +283,12 @@ void add_sim_command(CLI::App& app) {
   cmd->add_option("--trace", args->trace_dir,
                   "Write every plan call of each trial (start, local target, status, the returned route's extent) "
                   "as <world>-<seed>-<method>-<sensing>.plans.jsonl into this directory");
+  cmd->add_option("--snapshot-at", args->snapshot_times,
+                  "Freeze the plan calls of the updates at these simulated times (the t of a --trace line), "
+                  "comma-separated, into --snapshot-dir, for henav replan")
+      ->delimiter(',')
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--snapshot-dir", args->snapshot_dir, "Directory for --snapshot-at files")->capture_default_str();
   cmd->add_option("--timeout", args->timeout_s, "Trial timeout in simulated seconds (default 60)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--camera-rate", args->camera_rate_hz, "Depth frames per simulated second (camera sensing; at most the 100 Hz control rate)")

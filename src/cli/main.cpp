@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   henav::cli::add_sim_command(app);
   henav::cli::add_report_command(app);
   henav::cli::add_dataset_command(app);
+  henav::cli::add_replan_command(app);
   henav::cli::add_eval_command(app);
 
   try {

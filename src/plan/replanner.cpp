@@ -304,6 +304,7 @@ struct Replanner::Impl {
     const Termination term =
         params.plan_time_limit_ms > 0.0 ? Termination::after(params.plan_time_limit_ms) : Termination::never();
     ++stats.plan_calls;
+    if (params.on_plan) params.on_plan(pb, now);
     PlanResult r = planner->plan(pb, term, now);
     last_status = r.status;
     last_timings = r.timings;

@@ -14,6 +14,7 @@
 #include "henav/plan/baselines.hpp"
 #include "henav/plan/energy.hpp"
 #include "henav/plan/replanner.hpp"
+#include "henav/plan/snapshot.hpp"
 #include "henav/sim/report.hpp"
 #include "henav/sim/rng.hpp"
 #include "henav/sim/world_gen.hpp"
@@ -90,6 +91,8 @@ Status TrialSpec::validate() const {
   if (Status s = body.validate(); !s) return Status::failure("TrialSpec.body: " + s.message());
   if (Status s = energy.validate(); !s) return Status::failure("TrialSpec.energy: " + s.message());
   if (Status s = camera.validate(); !s) return Status::failure("TrialSpec.camera: " + s.message());
+  for (const double t : snapshot_times)
+    if (!(std::isfinite(t) && t >= 0.0)) return Status::failure("TrialSpec.snapshot_times must be finite and >= 0");
   return Status::ok();
 }
 
@@ -117,6 +120,27 @@ TrialResult run_trial(const TrialSpec& spec) {
   if (const Aabb& b = world.bounds(); spec.geofence && (b.min.head<2>().array() < b.max.head<2>().array()).all())
     po.replanner.geofence = plan::Geofence{b.min.head<2>(), b.max.head<2>()};
   po.planner_factory = planner_factory(spec.method);
+  std::string snapshot_error;
+  if (!spec.snapshot_times.empty()) {
+    po.replanner.on_plan = [&spec, &r, &snapshot_error, last = -1.0, k = 0](const plan::PlanningProblem& pb,
+                                                                        double now) mutable {
+      const bool wanted = std::any_of(spec.snapshot_times.begin(), spec.snapshot_times.end(),
+                                      [now](double t) { return std::abs(now - t) < 1e-3; });
+      if (!wanted || !snapshot_error.empty()) return;
+      k = now == last ? k + 1 : 0;
+      last = now;
+      char stamp[48];
+      std::snprintf(stamp, sizeof stamp, "-t%.2f-%d.plansnap", now, k);
+      const std::string path =
+          spec.snapshot_dir + "/" + r.world + "-" + std::to_string(r.seed) + "-" + r.method + "-" + r.sensing + stamp;
+      try {
+        plan::PlanSnapshot::capture(pb, now).save(path);
+        r.snapshots.push_back(path);
+      } catch (const std::exception& e) {
+        snapshot_error = e.what();  // thrown after the step (not through the pipeline's threads)
+      }
+    };
+  }
   po.timing_history = static_cast<std::size_t>(spec.timeout_s * spec.control_rate_hz) + 16;
   std::string notes;
   if (spec.method == Method::Henav) {
@@ -191,6 +215,7 @@ TrialResult run_trial(const TrialSpec& spec) {
     }
     pipe.set_odometry(odom, t);
     const PipelineStep step = pipe.step(t);
+    if (!snapshot_error.empty()) throw Error(ErrorCode::IoError, snapshot_error, "TrialSpec.snapshot_dir");
     if (spec.record_plans)
       for (const plan::PlanAttempt& a : step.replan.attempts) r.plans.push_back({t, a});
 

@@ -1,10 +1,11 @@
 # A tiny real campaign: one room trial (seed 1, method ag, truth sensing). It writes one JSON
 # record, a picture of the trial and the bar chart, a plan trace with one line per plan call (as
-# many as the record's "replans"), prints the summary, and `henav report` on its JSONL prints the
-# same table. The trial may succeed or not (exit 0 or 3); anything else fails.
+# many as the record's "replans"), a plan snapshot of the first update that `henav replan` searches
+# again, prints the summary, and `henav report` on its JSONL prints the same table. The trial may succeed or not (exit 0 or 3); anything else fails.
 file(REMOVE_RECURSE ${OUT})
 execute_process(COMMAND ${HENAV} sim --world room --seeds 1 --method ag --sensing truth --jobs 1
                         --out ${OUT}/trials.jsonl --svg ${OUT} --trace ${OUT}/trace
+                        --snapshot-at 0 --snapshot-dir ${OUT}/snaps
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT (rc EQUAL 0 OR rc EQUAL 3))
   message(FATAL_ERROR "henav sim failed (${rc}):\n${out}\n${err}")
@@ -59,3 +60,11 @@ string(FIND "${report}" "${table}" same)
 if(NOT rc2 EQUAL 0 OR same EQUAL -1)
   message(FATAL_ERROR "henav report differs from henav sim's table:\n${report}\n---\n${table}")
 endif()
+execute_process(COMMAND ${HENAV} replan ${OUT}/snaps/room-1-ag-truth-t0.00-0.plansnap --dt 1
+                RESULT_VARIABLE rc3 OUTPUT_VARIABLE replan ERROR_VARIABLE replan_err)
+if(NOT rc3 EQUAL 0)
+  message(FATAL_ERROR "henav replan failed (${rc3}):\n${replan}\n${replan_err}")
+endif()
+require_match("${out}" "plan snapshots: [1-9][0-9]* files? in " "no snapshot line in the output")
+require_match("${replan}" "t = 0.000 s, map [0-9]+ x [0-9]+ x [0-9]+ cells" "replan: no snapshot header")
+require_match("${replan}" "\nfront end: [A-Za-z]+ .*\nplanner: [A-Za-z]+: " "replan: no front-end or planner line")

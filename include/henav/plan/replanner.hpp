@@ -40,6 +40,7 @@
 // Geofence (ours): with params.geofence set, every map query the replanner and its planner make
 // sees Occupied outside the fence, so no plan, target or detour leaves it.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -93,6 +94,10 @@ struct HENAV_API ReplannerParams {
   // cell is Occupied (ours; the original planners had the same limit from their fixed map
   // size). Unset: no fence. Trials set it to the world's bounds with TrialSpec::geofence.
   std::optional<Geofence> geofence;
+  // Called before every plan() call with the problem exactly as the planner gets it (its map
+  // fenced and with the escape box cleared) and the update's time; for tools that record plan
+  // inputs (PlanSnapshot, `henav sim --snapshot-at`). Empty: nothing. Must not keep the map.
+  std::function<void(const PlanningProblem& problem, double now)> on_plan;
   Status validate() const;
 };
 

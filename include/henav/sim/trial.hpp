@@ -70,6 +70,12 @@ struct HENAV_API TrialSpec {
   RobotBody body{};                 // the robot (planner body and FCL truth collision)
   plan::EnergyModel energy{};       // energy_j integrates this over the executed motion
   DepthCameraOptions camera{};      // camera sensing (its seed 0 = derived from `seed`)
+  // Plan calls to freeze (plan::PlanSnapshot; `henav sim --snapshot-at`): every call of an update
+  // within 1 ms of one of these simulated times (`t` of a --trace line) is written to
+  // snapshot_dir as <world>-<seed>-<method>-<sensing>-t<time>-<k>.plansnap, k counting the calls
+  // of that update. An unwritable file ends the trial with Error(IoError).
+  std::vector<double> snapshot_times;
+  std::string snapshot_dir = ".";
   // Timeouts, rates and tolerances finite and > 0, camera_rate_hz <= control_rate_hz, noise >= 0,
   // a Custom world only with custom_world, valid body / energy / camera; the message names the field.
   Status validate() const;
@@ -116,6 +122,7 @@ struct TrialResult {
   std::vector<TrialSample> path;
   std::optional<Eigen::Vector3d> collision_point;
   std::vector<TrialPlanEvent> plans;  // when TrialSpec::record_plans
+  std::vector<std::string> snapshots;  // files written for TrialSpec::snapshot_times
 };
 
 // Runs one trial. Throws henav::Error(InvalidArgument) for a bad spec; every other outcome is in

@@ -6,6 +6,7 @@
 
 #include "henav/core/error.hpp"
 #include "henav/pipeline.hpp"
+#include "henav/plan/snapshot.hpp"
 #include "henav/sim/trial.hpp"
 #include "henav/sim/world_gen.hpp"
 
@@ -204,6 +205,29 @@ TEST(Trial, TimeoutEndsTheTrial) {
   EXPECT_NE(r.message.find("timeout"), std::string::npos) << r.message;
   EXPECT_GT(r.path_length_m, 0.3);  // it was on its way
   expect_consistent(r, spec);
+}
+
+// --snapshot-at: the plan calls of the update at t = 0 are frozen to files that load again, with
+// the trial's start; a directory that cannot be written ends the trial with Error(IoError).
+TEST(Trial, SnapshotsFreezeThePlanCallsOfTheUpdatesAsked) {
+  TrialSpec spec;
+  spec.world = WorldKind::Custom;
+  spec.custom_world = custom_world({});
+  spec.timeout_s = 0.5;
+  spec.method = Method::Ag;
+  spec.sensing = Sensing::Truth;
+  spec.snapshot_times = {0.0};
+  spec.snapshot_dir = testing::TempDir();
+  const TrialResult r = run_trial(spec);
+  ASSERT_GE(r.snapshots.size(), 1u);
+  EXPECT_NE(r.snapshots.front().find("custom-1-ag-truth-t0.00-0.plansnap"), std::string::npos) << r.snapshots.front();
+  const plan::PlanSnapshot snap = plan::PlanSnapshot::load(r.snapshots.front());
+  EXPECT_DOUBLE_EQ(snap.time(), 0.0);
+  EXPECT_LT((snap.problem().start.p - V3(0, 0, 0.1)).norm(), 1e-9);
+  spec.snapshot_dir = testing::TempDir() + "/no/such/dir";
+  EXPECT_THROW(run_trial(spec), Error);
+  spec.snapshot_times = {-1.0};
+  EXPECT_THROW(run_trial(spec), Error);
 }
 
 TEST(Trial, CollisionWithAnObstacleTheMapCannotSeeIsDetected) {
