@@ -1,7 +1,9 @@
-// `henav replan FILE... [--dt S] [--unknown-near-radius M]`: searches a frozen plan call
-// (plan::PlanSnapshot from `henav sim --snapshot-at`) again with AG-Planner's defaults and prints
-// the problem, the front-end path and the planner's result (docs/cli.md).
+// `henav replan FILE... [--dt S] [--unknown-near-radius M] [--slice Z,...]`: searches a frozen
+// plan call (plan::PlanSnapshot from `henav sim --snapshot-at`) again with AG-Planner's defaults
+// and prints the problem, the front-end path, top views of the map and the planner's result
+// (docs/cli.md).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -19,7 +21,45 @@ struct ReplanArgs {
   std::vector<std::string> files;
   double dt = 0.25;
   double unknown_near_radius = -1.0;  // < 0: the default
+  std::vector<double> slices;         // heights of the top views to print
 };
+
+// Top view of the map at height z, 0.1 m per character around the start (x right, y up): '#'
+// seen occupied, 'p' predicted only, '.' seen free, ' ' unknown, 'S' start, 'T' target, and the
+// front-end path's samples within 0.3 m of z as 'o' (in the air) or '+' (driving).
+void print_slice(const plan::PlanSnapshot& snap, const plan::SearchResult& path, double z) {
+  const plan::PlanningProblem pb = snap.problem();
+  const double res = snap.resolution();
+  const Aabb b = snap.bounds();
+  const double x0 = std::max(b.min.x(), pb.start.p.x() - 6.0), x1 = std::min(b.max.x(), pb.start.p.x() + 8.0);
+  const double y0 = std::max(b.min.y(), pb.start.p.y() - 4.0), y1 = std::min(b.max.y(), pb.start.p.y() + 4.0);
+  const int nx = static_cast<int>(std::floor((x1 - x0) / res)), ny = static_cast<int>(std::floor((y1 - y0) / res));
+  if (nx <= 0 || ny <= 0) return;
+  std::vector<std::string> rows(static_cast<std::size_t>(ny), std::string(static_cast<std::size_t>(nx), ' '));
+  const auto cell = [&](const Eigen::Vector3d& p, char c) {
+    const int ix = static_cast<int>(std::floor((p.x() - x0) / res)), iy = static_cast<int>(std::floor((p.y() - y0) / res));
+    if (ix >= 0 && iy >= 0 && ix < nx && iy < ny) rows[static_cast<std::size_t>(ny - 1 - iy)][static_cast<std::size_t>(ix)] = c;
+  };
+  for (int iy = 0; iy < ny; ++iy)
+    for (int ix = 0; ix < nx; ++ix) {
+      const Eigen::Vector3d p(x0 + (ix + 0.5) * res, y0 + (iy + 0.5) * res, z);
+      const map::CellState with = snap.state(p, map::Predictions::Include);
+      const map::CellState seen = snap.state(p, map::Predictions::Exclude);
+      char c = ' ';
+      if (seen == map::CellState::Occupied) c = '#';
+      else if (with == map::CellState::Occupied) c = 'p';
+      else if (seen == map::CellState::Free) c = '.';
+      cell(p, c);
+    }
+  if (plan::has_path(path.status))
+    for (const plan::PathSample& s : path.sample(0.05))
+      if (std::abs(s.p.z() - z) <= 0.3) cell(s.p, s.mode == plan::Mode::Aerial ? 'o' : '+');
+  cell(pb.goal.p, 'T');
+  cell(pb.start.p, 'S');
+  std::printf("top view at z = %.2f m: x %.1f .. %.1f (left to right), y %.1f .. %.1f (bottom to top)\n", z, x0, x1,
+              y0, y1);
+  for (const std::string& r : rows) std::printf("|%s|\n", r.c_str());
+}
 
 const char* mode_name(plan::Mode m) { return m == plan::Mode::Aerial ? "aerial" : "ground"; }
 
@@ -45,6 +85,7 @@ void replan_one(const std::string& file, const ReplanArgs& args) {
     for (const plan::PathSample& s : path.sample(args.dt))
       std::printf("  t %5.2f  p %7.2f %7.2f %5.2f  v %5.2f %5.2f %5.2f  %s\n", s.t, s.p.x(), s.p.y(), s.p.z(), s.v.x(),
                   s.v.y(), s.v.z(), mode_name(s.mode));
+  for (const double z : args.slices) print_slice(snap, path, z);
   plan::AgPlanner planner(params);
   const plan::PlanResult r = planner.plan(pb, plan::Termination::never(), snap.time());
   std::printf("planner: %s: %s (%.1f ms)\n", std::string(plan::to_string(r.status)).c_str(), r.message.c_str(),
@@ -79,6 +120,10 @@ void add_replan_command(CLI::App& app) {
   cmd->add_option("--unknown-near-radius", args->unknown_near_radius,
                   "Front end's seen-space radius near the start in m (default: the planner's, 1.5)")
       ->check(CLI::Range(0.0, 20.0));
+  cmd->add_option("--slice", args->slices,
+                  "Print a top view of the map at these heights (m, comma-separated) with the front-end path")
+      ->delimiter(',')
+      ->check(CLI::Range(-1.0, 10.0));
   cmd->callback([args] {
     for (const std::string& f : args->files) replan_one(f, *args);
   });

@@ -60,7 +60,7 @@ string(FIND "${report}" "${table}" same)
 if(NOT rc2 EQUAL 0 OR same EQUAL -1)
   message(FATAL_ERROR "henav report differs from henav sim's table:\n${report}\n---\n${table}")
 endif()
-execute_process(COMMAND ${HENAV} replan ${OUT}/snaps/room-1-ag-truth-t0.00-0.plansnap --dt 1
+execute_process(COMMAND ${HENAV} replan ${OUT}/snaps/room-1-ag-truth-t0.00-0.plansnap --dt 1 --slice 0.3
                 RESULT_VARIABLE rc3 OUTPUT_VARIABLE replan ERROR_VARIABLE replan_err)
 if(NOT rc3 EQUAL 0)
   message(FATAL_ERROR "henav replan failed (${rc3}):\n${replan}\n${replan_err}")
@@ -68,3 +68,4 @@ endif()
 require_match("${out}" "plan snapshots: [1-9][0-9]* files? in " "no snapshot line in the output")
 require_match("${replan}" "t = 0.000 s, map [0-9]+ x [0-9]+ x [0-9]+ cells" "replan: no snapshot header")
 require_match("${replan}" "\nfront end: [A-Za-z]+ .*\nplanner: [A-Za-z]+: " "replan: no front-end or planner line")
+require_match("${replan}" "top view at z = 0.30 m: .*\n\\|[ .#p+oST]+\\|\n" "replan: no top view")
