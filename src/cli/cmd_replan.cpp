@@ -12,6 +12,7 @@
 #include "cli_common.hpp"
 #include "henav/plan/ag_planner.hpp"
 #include "henav/plan/hybrid_astar.hpp"
+#include "henav/plan/replanner.hpp"
 #include "henav/plan/snapshot.hpp"
 
 namespace henav::cli {
@@ -91,19 +92,10 @@ void replan_one(const std::string& file, const ReplanArgs& args) {
   std::printf("planner: %s: %s (%.1f ms)\n", std::string(plan::to_string(r.status)).c_str(), r.message.c_str(),
               r.timings.total_ms);
   if (!r.trajectory.empty()) {
-    Aabb ext{pb.start.p, pb.start.p};
-    double fly = 0.0;
-    const double t0 = r.trajectory.start_time(), t1 = r.trajectory.end_time();
-    for (double t = t0; t <= t1; t += 0.05) {
-      const plan::Setpoint sp = r.trajectory.sample(t);
-      ext.min = ext.min.cwiseMin(sp.p);
-      ext.max = ext.max.cwiseMax(sp.p);
-      if (sp.mode == plan::Mode::Aerial) fly += std::min(0.05, t1 - t);
-    }
-    const Eigen::Vector3d end = r.trajectory.sample(t1).p;
+    const plan::PlanAttempt a = plan::describe_plan(0, pb.start, pb.goal, r, snap.time());
     std::printf("  %.2f s (%.2f s flown), end (%.2f, %.2f, %.2f), x %.2f .. %.2f, y %.2f .. %.2f, z %.2f .. %.2f\n",
-                t1 - t0, fly, end.x(), end.y(), end.z(), ext.min.x(), ext.max.x(), ext.min.y(), ext.max.y(),
-                ext.min.z(), ext.max.z());
+                a.duration, a.fly_time, a.end.x(), a.end.y(), a.end.z(), a.extent.min.x(), a.extent.max.x(),
+                a.extent.min.y(), a.extent.max.y(), a.extent.min.z(), a.extent.max.z());
   }
 }
 

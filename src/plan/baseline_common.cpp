@@ -212,17 +212,7 @@ bool CspaceMap::is_occupied_inflated(const Eigen::Vector3d& p, map::Predictions 
 
 bool CspaceMap::ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to, bool inflated, map::Predictions pr,
                             Eigen::Vector3d* hit) const {
-  const double res = resolution();
-  const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / (0.5 * res))));
-  for (int k = 0; k <= n; ++k) {
-    const Eigen::Vector3d p = from + (to - from) * (static_cast<double>(k) / n);
-    const bool b = inflated ? is_occupied_inflated(p, pr) : state(p, pr) == map::CellState::Occupied;
-    if (b) {
-      if (hit) *hit = p;
-      return true;
-    }
-  }
-  return false;
+  return map::ray_blocked_by_samples(*this, from, to, inflated, pr, 0.5 * resolution(), hit);
 }
 
 std::vector<Mode> classify_modes(const Eigen::MatrixXd& q, const GroundJudge& judge) {

@@ -140,6 +140,28 @@ class FencedMap final : public map::OccupancyQuery {
   Geofence fence_;
 };
 
+PlanAttempt describe_plan(int stage, const State& start, const Goal& target, const PlanResult& r, double now) {
+  PlanAttempt a;
+  a.stage = stage;
+  a.start = start;
+  a.target = target;
+  a.status = r.status;
+  a.message = r.message;
+  if (r.trajectory.empty()) return a;
+  const double t1 = r.trajectory.end_time();
+  a.duration = std::max(0.0, t1 - now);
+  a.end = r.trajectory.sample(t1).p;
+  a.extent = {a.end, a.end};
+  constexpr double kStep = 0.05;
+  for (double t = now; t < t1; t += kStep) {
+    const Setpoint sp = r.trajectory.sample(t);
+    a.extent.min = a.extent.min.cwiseMin(sp.p);
+    a.extent.max = a.extent.max.cwiseMax(sp.p);
+    if (sp.mode == Mode::Aerial) a.fly_time += std::min(kStep, t1 - t);
+  }
+  return a;
+}
+
 struct Replanner::Impl {
   Impl(const ReplannerParams& p, std::unique_ptr<LocalPlanner> pl)
       : params(p), planner(pl ? std::move(pl) : std::make_unique<AgPlanner>(p.planner)), rng(p.seed) {}
@@ -311,28 +333,6 @@ struct Replanner::Impl {
     return r;
   }
 
-  static PlanAttempt attempt(int stage, const State& start, const Goal& target, const PlanResult& r,
-                             double now) {
-    PlanAttempt a;
-    a.stage = stage;
-    a.start = start;
-    a.target = target;
-    a.status = r.status;
-    a.message = r.message;
-    if (r.trajectory.empty()) return a;
-    const double t1 = r.trajectory.end_time();
-    a.duration = std::max(0.0, t1 - now);
-    a.end = r.trajectory.sample(t1).p;
-    a.extent = {a.end, a.end};
-    constexpr double kStep = 0.05;
-    for (double t = now; t < t1; t += kStep) {
-      const Setpoint sp = r.trajectory.sample(t);
-      a.extent.min = a.extent.min.cwiseMin(sp.p);
-      a.extent.max = a.extent.max.cwiseMax(sp.p);
-      if (sp.mode == Mode::Aerial) a.fly_time += std::min(kStep, t1 - t);
-    }
-    return a;
-  }
 
   // The three-stage fallback. Adopts the first usable trajectory. Returns whether one was found.
   bool plan_with_fallback(const State& start, const map::OccupancyQuery& m, double now, ReplanStep* step) {
@@ -359,7 +359,7 @@ struct Replanner::Impl {
       step->last_status = r.status;
       step->timings = r.timings;
       step->message = r.message;
-      step->attempts.push_back(attempt(stage, start, target, r, now));
+      step->attempts.push_back(describe_plan(stage, start, target, r, now));
       if (has_path(r.status) && !r.trajectory.empty()) {
         step->attempts.back().adopted = true;
         traj = std::move(r.trajectory);

@@ -232,16 +232,7 @@ bool PlanSnapshot::is_occupied_inflated(const Eigen::Vector3d& p, map::Predictio
 
 bool PlanSnapshot::ray_blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to, bool inflated,
                                map::Predictions predictions, Eigen::Vector3d* hit) const {
-  // Quarter-cell steps (the planner's rays are short).
-  const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / (0.25 * res_))));
-  for (int k = 0; k <= n; ++k) {
-    const Eigen::Vector3d q = from + (to - from) * (static_cast<double>(k) / n);
-    if (inflated ? is_occupied_inflated(q, predictions) : state(q, predictions) == map::CellState::Occupied) {
-      if (hit) *hit = q;
-      return true;
-    }
-  }
-  return false;
+  return map::ray_blocked_by_samples(*this, from, to, inflated, predictions, 0.25 * res_, hit);  // short rays
 }
 
 std::size_t PlanSnapshot::predicted_cells() const {

@@ -2,6 +2,8 @@
 // OccupancyQuery: the narrow, read-only map interface the planner uses, so henav::plan never
 // depends on the map's internals. Implemented by henav::map::LocalMap and by synthetic test
 // grids. Const queries are safe to run concurrently with each other (not with map updates).
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include <Eigen/Core>
@@ -50,5 +52,21 @@ class OccupancyQuery {
     return state(p, predictions) != CellState::Unknown;
   }
 };
+
+// Samples the segment from -> to at most `step` apart (both ends included) and returns true at
+// the first sample whose cell is occupied (is_occupied_inflated when `inflated`), that sample in
+// *hit. For OccupancyQuery views that have no cell walk of their own.
+inline bool ray_blocked_by_samples(const OccupancyQuery& m, const Eigen::Vector3d& from, const Eigen::Vector3d& to,
+                                   bool inflated, Predictions predictions, double step, Eigen::Vector3d* hit) {
+  const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / step)));
+  for (int k = 0; k <= n; ++k) {
+    const Eigen::Vector3d q = from + (to - from) * (static_cast<double>(k) / n);
+    if (inflated ? m.is_occupied_inflated(q, predictions) : m.state(q, predictions) == CellState::Occupied) {
+      if (hit) *hit = q;
+      return true;
+    }
+  }
+  return false;
+}
 
 }  // namespace henav::map

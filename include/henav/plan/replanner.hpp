@@ -117,6 +117,11 @@ struct PlanAttempt {
   double fly_time = 0.0;  // s of that duration in Mode::Aerial
 };
 
+// The PlanAttempt record of a plan() call made at `now` from `start` to `target` (the route
+// fields sampled every 0.05 s of its trajectory; all zero without one).
+HENAV_API PlanAttempt describe_plan(int stage, const State& start, const Goal& target, const PlanResult& r,
+                                    double now);
+
 struct ReplanStep {
   ReplanState state = ReplanState::Init;  // after this update
   bool replanned = false;                 // a new trajectory was adopted in this update
