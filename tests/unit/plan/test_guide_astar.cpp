@@ -29,12 +29,20 @@ class GuideAStarTest : public ::testing::Test {
     }
   }
 
+  // These searches take tens of ms; on a starved machine (a full ctest beside a campaign) they
+  // passed EGO's 0.2 s wall-clock limit and ended as Timeout. The path is what they test.
+  static GuideAStarParams unhurried() {
+    GuideAStarParams p;
+    p.max_time = 10.0;
+    return p;
+  }
+
   map::LocalMap map_;
 };
 
 TEST_F(GuideAStarTest, FindsPathAroundAWall) {
   test::add_box(map_, {-0.2, -2.0, 0.0}, {0.2, 2.0, 2.5});  // floor-to-ceiling wall, gap at |y| > 2
-  GuideAStar astar;
+  GuideAStar astar(unhurried());
   const Eigen::Vector3d s(-1.5, 0.0, 1.0), e(1.5, 0.0, 1.0);
   const GuideAStarResult& r = astar.search(s, e, map_, Termination::never());
   expect_valid_path(r, s, e);
@@ -101,7 +109,7 @@ TEST_F(GuideAStarTest, ParametersAreLoadedAndSelectTheMode) {
 
 TEST_F(GuideAStarTest, PoolIsSizedToTheProblem) {
   // 15.6 m apart: outside EGO's fixed 10 m pool cube ("Ran out of pool", ego-planner-swarm#89).
-  GuideAStar astar;
+  GuideAStar astar(unhurried());
   const Eigen::Vector3d s(-5.5, -5.5, 1.0), e(5.5, 5.5, 1.0);
   const GuideAStarResult& r = astar.search(s, e, map_, Termination::never());
   expect_valid_path(r, s, e);
