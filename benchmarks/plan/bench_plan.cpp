@@ -171,7 +171,8 @@ struct Stats {
 // (optimizer.max_guide_expansions; 0 = none), HENAV_BENCH_GROUND_FIELD (0/1,
 // front_end.ground_distance_heuristic), HENAV_BENCH_GROUND_FIELD_AFTER
 // (front_end.ground_field_expansions), HENAV_BENCH_SEEN_BELOW (0/1,
-// front_end.unknown_near_below_in_flight).
+// front_end.unknown_near_below_in_flight), HENAV_BENCH_CURVE_AT_START (0/1: 1 = the start's velocity
+// points judged on the curve, optimizer.velocity_check = CurveAtStart).
 henav::plan::AgPlannerParams bench_params() {
   henav::plan::AgPlannerParams p;
   if (const char* e = std::getenv("HENAV_BENCH_DIST0")) p.optimizer.dist0 = std::atof(e);
@@ -185,6 +186,8 @@ henav::plan::AgPlannerParams bench_params() {
     p.front_end.ground_field_expansions = static_cast<std::size_t>(std::atoi(e));
   if (const char* e = std::getenv("HENAV_BENCH_SEEN_BELOW"))
     p.front_end.unknown_near_below_in_flight = std::atoi(e) != 0;
+  if (const char* e = std::getenv("HENAV_BENCH_CURVE_AT_START"); e && std::atoi(e) != 0)
+    p.optimizer.velocity_check = henav::plan::VelocityCheck::CurveAtStart;
   if (const char* e = std::getenv("HENAV_BENCH_TAKEOFF")) p.front_end.takeoff_accel_samples = std::atoi(e);
   if (const char* e = std::getenv("HENAV_BENCH_ESCALATION"))
     p.front_end.escalation_expansions = static_cast<std::size_t>(std::atol(e));

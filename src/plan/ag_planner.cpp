@@ -173,7 +173,8 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
       return Trajectory(UniformBspline(q, dt), std::move(modes), start_time, judge, yaw0, P.yaw);
     };
     auto usable = [&](const Trajectory& tr, std::string* why) {
-      const FeasibilityReport f = tr.check_feasibility(problem.limits, P.optimizer.feasibility_tolerance);
+      const FeasibilityReport f =
+          tr.check_feasibility(problem.limits, P.optimizer.feasibility_tolerance, P.optimizer.velocity_check);
       if (!f.feasible) {
         std::ostringstream s;
         s << "exceeds the limits (max |v| " << f.max_vel << ", max |a| " << f.max_acc << ")";
@@ -247,7 +248,8 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
           UniformBspline sp(f.q, f.ts);
           for (int round = 0; round < 3; ++round) {
             const FeasibilityReport fr =
-                sp.check_feasibility(problem.limits.max_vel, problem.limits.max_acc, P.optimizer.feasibility_tolerance);
+                sp.check_feasibility(problem.limits.max_vel, problem.limits.max_acc,
+                                     P.optimizer.feasibility_tolerance, P.optimizer.velocity_check);
             if (fr.feasible) break;
             UniformBspline re = sp.reallocate_time(fr.ratio * 1.02, f.bd);
             if (re.num_control_points() != static_cast<int>(f.modes.size())) break;
@@ -261,7 +263,8 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
           // velocity too, so only from (near) rest, where that changes nothing.
           if (problem.start.v.norm() <= P.front_end.stopped_speed) {
             const FeasibilityReport fr =
-                sp.check_feasibility(problem.limits.max_vel, problem.limits.max_acc, P.optimizer.feasibility_tolerance);
+                sp.check_feasibility(problem.limits.max_vel, problem.limits.max_acc,
+                                     P.optimizer.feasibility_tolerance, P.optimizer.velocity_check);
             if (!fr.feasible && std::isfinite(fr.ratio) && fr.ratio < 4.0)
               sp = UniformBspline(sp.control_points(), sp.knot_interval() * fr.ratio * 1.01);
           }

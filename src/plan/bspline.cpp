@@ -82,7 +82,32 @@ UniformBspline UniformBspline::derivative() const {
   return UniformBspline(std::move(d), dt_, degree_ - 1, t0_);
 }
 
-FeasibilityReport UniformBspline::check_feasibility(double max_vel, double max_acc, double tolerance) const {
+namespace {
+
+// Largest |component| of a cubic's velocity on segment i: the quadratic B-spline of V_i, V_i+1,
+// V_i+2 (the control-polygon velocities) peaks at an end or where its derivative, linear from
+// d0 = V_i+1 - V_i to d1 = V_i+2 - V_i+1, changes sign.
+double segment_max_velocity(const Eigen::MatrixXd& q, Eigen::Index i, double inv_dt) {
+  const Eigen::Vector3d v0 = (q.col(i + 1) - q.col(i)) * inv_dt;
+  const Eigen::Vector3d v1 = (q.col(i + 2) - q.col(i + 1)) * inv_dt;
+  const Eigen::Vector3d v2 = (q.col(i + 3) - q.col(i + 2)) * inv_dt;
+  double m = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    m = std::max({m, std::abs(0.5 * (v0[a] + v1[a])), std::abs(0.5 * (v1[a] + v2[a]))});
+    const double d0 = v1[a] - v0[a], d1 = v2[a] - v1[a];
+    if (d0 * d1 < 0.0) {
+      const double s = d0 / (d0 - d1);
+      m = std::max(m, std::abs(0.5 * ((1.0 - s) * (1.0 - s) * v0[a] + (-2.0 * s * s + 2.0 * s + 1.0) * v1[a] +
+                                      s * s * v2[a])));
+    }
+  }
+  return m;
+}
+
+}  // namespace
+
+FeasibilityReport UniformBspline::check_feasibility(double max_vel, double max_acc, double tolerance,
+                                                    VelocityCheck velocity) const {
   FeasibilityReport r;
   if (degree_ != 3)
     throw Error(ErrorCode::InvalidArgument, "check_feasibility needs a cubic", "UniformBspline");
@@ -90,7 +115,11 @@ FeasibilityReport UniformBspline::check_feasibility(double max_vel, double max_a
   const double a_lim = max_acc * (1.0 + tolerance) + 1e-4;
   const Eigen::Index n = q_.cols();
   const double inv_dt = 1.0 / dt_, inv_dt2 = inv_dt * inv_dt;
-  for (Eigen::Index i = 0; i + 1 < n; ++i) {
+  // Velocity control points the start fixes (CurveAtStart): judged on the curve instead.
+  const Eigen::Index fixed = velocity == VelocityCheck::CurveAtStart ? std::min<Eigen::Index>(2, n - 3) : 0;
+  for (Eigen::Index i = 0; i < fixed; ++i)
+    r.max_vel = std::max(r.max_vel, segment_max_velocity(q_, i, inv_dt));
+  for (Eigen::Index i = fixed; i + 1 < n; ++i) {
     const double v = ((q_.col(i + 1) - q_.col(i)) * inv_dt).cwiseAbs().maxCoeff();
     r.max_vel = std::max(r.max_vel, v);
   }

@@ -700,7 +700,9 @@ OptimizeSummary BsplineOptimizer::optimize(const Eigen::MatrixXd& initial, const
   // ---- refinement (§2.7-2.8) ----
   const auto t_refine = std::chrono::steady_clock::now();
   const double v_max = problem.limits.max_vel, a_max = problem.limits.max_acc;
-  FeasibilityReport rep = UniformBspline(im.q, im.ctx.dt).check_feasibility(v_max, a_max, params_.feasibility_tolerance);
+  FeasibilityReport rep =
+      UniformBspline(im.q, im.ctx.dt)
+          .check_feasibility(v_max, a_max, params_.feasibility_tolerance, params_.velocity_check);
   if (!rep.feasible && params_.refine) {
     im.active = {&im.smooth, &im.fit, &im.feas};
     if (any_ground) im.active.push_back(&im.curv);
@@ -751,7 +753,8 @@ OptimizeSummary BsplineOptimizer::optimize(const Eigen::MatrixXd& initial, const
         }
         last = RunEnd::Converged;
       }
-      rep = UniformBspline(im.q, im.ctx.dt).check_feasibility(v_max, a_max, params_.feasibility_tolerance);
+      rep = UniformBspline(im.q, im.ctx.dt)
+                .check_feasibility(v_max, a_max, params_.feasibility_tolerance, params_.velocity_check);
     }
   }
   out.refine_ms = ms_since(t_refine);

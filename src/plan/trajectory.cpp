@@ -142,9 +142,10 @@ EnergyBreakdown Trajectory::energy_breakdown(const EnergyModel& model, double dt
   return plan::energy_breakdown(model, samples);
 }
 
-FeasibilityReport Trajectory::check_feasibility(const RobotLimits& limits, double tolerance) const {
+FeasibilityReport Trajectory::check_feasibility(const RobotLimits& limits, double tolerance,
+                                                VelocityCheck velocity) const {
   if (empty()) return {};
-  return spline_.check_feasibility(limits.max_vel, limits.max_acc, tolerance);
+  return spline_.check_feasibility(limits.max_vel, limits.max_acc, tolerance, velocity);
 }
 
 namespace {

@@ -7,9 +7,9 @@
 // Time: the spline is defined on [start_time, start_time + (N - degree) * dt]; evaluate() clamps
 // t to that range. Evaluation (de Boor on fixed-size stack arrays) allocates nothing; a
 // derivative() or parameterisation allocates its result.
-#include <vector>
-
 #include <Eigen/Core>
+#include <cstdint>
+#include <vector>
 
 #include "henav/export.hpp"
 
@@ -24,10 +24,20 @@ struct BoundaryDerivatives {
   Eigen::Vector3d end_acc = Eigen::Vector3d::Zero();
 };
 
+// What check_feasibility holds the velocity limit against. The acceleration of a cubic is
+// piecewise linear between its control points, so there the polygon is exact.
+enum class VelocityCheck : std::uint8_t {
+  ControlPolygon,  // every velocity control point (EGO checkFeasibility; conservative)
+  // The first two velocity control points, v0 -/+ a0 * dt / 2, are fixed by a start state (v0,
+  // a0) and can exceed the limit where the curve does not: for them the curve's own velocity
+  // on the first two segments (exact maxima); the other points as EGO (ours).
+  CurveAtStart,
+};
+
 // Result of UniformBspline::check_feasibility (EGO checkFeasibility, §2.7).
 struct FeasibilityReport {
   bool feasible = true;
-  double max_vel = 0.0;  // largest |component| over the velocity control points
+  double max_vel = 0.0;  // largest |component| over the velocity control points (see VelocityCheck)
   double max_acc = 0.0;  // largest |component| over the acceleration control points
   // Time-stretch ratio that brings both back within limits: max(v/v_lim, sqrt(a/a_lim)), >= 1.
   double ratio = 1.0;
@@ -57,8 +67,11 @@ class HENAV_API UniformBspline {
   UniformBspline derivative() const;
 
   // EGO checkFeasibility: every velocity / acceleration control point, per axis, against
-  // limit * (1 + tolerance) + 1e-4. Only for cubics (degree 3).
-  FeasibilityReport check_feasibility(double max_vel, double max_acc, double tolerance) const;
+  // limit * (1 + tolerance) + 1e-4. Only for cubics (degree 3). VelocityCheck::CurveAtStart
+  // judges the start's fixed velocity points on the curve instead: for a start (v0, a0) near
+  // the limits no optimisation or re-allocation can lower v0 - a0 * dt / 2 (it grows with dt).
+  FeasibilityReport check_feasibility(double max_vel, double max_acc, double tolerance,
+                                      VelocityCheck velocity = VelocityCheck::ControlPolygon) const;
 
   // EGO lengthenTime(ratio) + re-fit (§2.7): knots 5 .. m-5 are stretched by `ratio` (the first
   // and last few keep their spacing so the boundary state is kept), the stretched spline is

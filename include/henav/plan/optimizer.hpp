@@ -50,6 +50,12 @@ struct HENAV_API OptimizerParams {
   // optimize() itself; knot_interval_for() turns it into ts for callers building the initial spline.
   double control_point_distance = 0.4;
   double feasibility_tolerance = 0.05;  // EGO manager/feasibility_tolerance
+  // How the limits are checked after the rebound stage (and by AgPlanner's final checks). EGO
+  // checks the control polygon, which a fast start (v0, a0) near the limits fails by itself: its
+  // first velocity point v0 - a0 * dt / 2 is fixed and re-allocation only raises it, so fast
+  // in-flight replans fail. CurveAtStart judges those points on the curve (ours); measured in
+  // closed loop it is not better yet (docs/plan-backend.md), so EGO's check stays the default.
+  VelocityCheck velocity_check = VelocityCheck::ControlPolygon;
   bool enable_jerk = false;             // the paper's J_j; off = EGO parity (neither code has it)
   int lbfgs_memory = 16;                // EGO LBFGS mem_size; NLopt set_vector_storage
   // L-BFGS budget per solver run. EGO counts iterations (LBFGS-Lite); NLopt counts evaluations,

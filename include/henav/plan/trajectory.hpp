@@ -99,7 +99,8 @@ class HENAV_API Trajectory {
   EnergyBreakdown energy_breakdown(const EnergyModel& model, double dt = 0.01) const;
   double energy(const EnergyModel& model, double dt = 0.01) const { return energy_breakdown(model, dt).total_j(); }
   // Per-axis velocity/acceleration control points against the limits (B-spline convex hull).
-  FeasibilityReport check_feasibility(const RobotLimits& limits, double tolerance) const;
+  FeasibilityReport check_feasibility(const RobotLimits& limits, double tolerance,
+                                      VelocityCheck velocity = VelocityCheck::ControlPolygon) const;
 
   // The robot body against the map every dt seconds (<= 0 or NaN: 0.01 s) from `from` (absolute
   // time; default the start) to the end of the WHOLE trajectory, plus the exact end; see

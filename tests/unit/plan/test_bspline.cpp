@@ -152,6 +152,56 @@ TEST(UniformBspline, FeasibilityCheckAndRatio) {
   EXPECT_TRUE(UniformBspline(q2, 0.1).check_feasibility(2.0, 3.0, 0.05).feasible);
 }
 
+TEST(UniformBspline, CurveAtStartJudgesTheStartsFixedPointsOnTheCurve) {
+  std::mt19937 rng(test::test_seed() + 11);
+  for (int trial = 0; trial < 50; ++trial) {
+    const int n = 5 + trial % 12;
+    const double dt = 0.1 + 0.02 * (trial % 7);
+    const UniformBspline s(test::random_control_points(rng, n, 0.4, 0.3), dt);
+    const FeasibilityReport poly = s.check_feasibility(2.0, 3.0, 0.05);
+    const FeasibilityReport start = s.check_feasibility(2.0, 3.0, 0.05, VelocityCheck::CurveAtStart);
+    // Reference: the curve sampled densely over the first two segments, the polygon after them.
+    const Eigen::MatrixXd& q = s.control_points();
+    double polygon_rest = 0.0;
+    for (int i = 2; i + 1 < n; ++i)
+      polygon_rest = std::max(polygon_rest, ((q.col(i + 1) - q.col(i)) / dt).cwiseAbs().maxCoeff());
+    const UniformBspline v = s.derivative();
+    double sampled = 0.0;
+    const int steps = 4000;
+    for (int k = 0; k <= steps; ++k)
+      sampled = std::max(sampled, v.evaluate(s.start_time() + 2.0 * dt * k / steps).cwiseAbs().maxCoeff());
+    const double ref = std::max(sampled, polygon_rest);
+    EXPECT_GE(start.max_vel, ref - 1e-9) << "trial " << trial;
+    EXPECT_LE(start.max_vel, ref + 1e-3 * std::max(1.0, ref)) << "trial " << trial;
+    EXPECT_LE(start.max_vel, poly.max_vel + 1e-12) << "trial " << trial;
+    EXPECT_EQ(start.max_acc, poly.max_acc) << "trial " << trial;
+  }
+}
+
+TEST(UniformBspline, CurveAtStartPassesAFastStartThatOnlyThePolygonExceeds) {
+  // Braking from 1.9 m/s at 2.9 m/s^2 (within 2 and 3 m/s^2 plus 5 %): the first velocity control
+  // point v0 - a0 * dt / 2 is -2.335 m/s, above the limit, though the curve never is.
+  const double v0 = -1.9, a0 = 2.9, dt = 0.3;
+  std::vector<Eigen::Vector3d> pts;
+  for (int k = 0; k <= 3; ++k) {
+    const double t = k * dt;
+    pts.emplace_back(v0 * t + 0.5 * a0 * t * t, 0.0, 1.0);
+  }
+  BoundaryDerivatives bd;
+  bd.start_vel = Eigen::Vector3d(v0, 0.0, 0.0);
+  bd.start_acc = Eigen::Vector3d(a0, 0.0, 0.0);
+  bd.end_vel = Eigen::Vector3d(v0 + a0 * 3 * dt, 0.0, 0.0);
+  bd.end_acc = bd.start_acc;
+  const UniformBspline s(UniformBspline::parameterize_to_bspline(dt, pts, bd), dt);
+  const FeasibilityReport poly = s.check_feasibility(2.0, 3.0, 0.05);
+  const FeasibilityReport curve = s.check_feasibility(2.0, 3.0, 0.05, VelocityCheck::CurveAtStart);
+  EXPECT_FALSE(poly.feasible);
+  EXPECT_NEAR(poly.max_vel, -v0 + a0 * dt / 2, 1e-6);
+  EXPECT_TRUE(curve.feasible) << "max |v| " << curve.max_vel << ", max |a| " << curve.max_acc;
+  EXPECT_NEAR(curve.max_vel, -v0, 1e-6);
+  EXPECT_DOUBLE_EQ(curve.ratio, 1.0);
+}
+
 TEST(UniformBspline, ReallocateTimeSlowsDownAndKeepsShape) {
   std::mt19937 rng(test::test_seed() + 3);
   Eigen::MatrixXd q = test::random_control_points(rng, 16, 0.6, 0.1);

@@ -135,6 +135,38 @@ TEST_F(BsplineOptimizerTest, RespectsLimitsAfterRefinement) {
   EXPECT_TRUE(s.term_costs.count("fitness"));
 }
 
+TEST_F(BsplineOptimizerTest, AFastBrakingStartPassesTheLimitsJudgedOnTheCurve) {
+  // An in-flight replan's start: 1.9 m/s, braking at 2.9 m/s^2 (both within the limits). Its
+  // first velocity control point, v0 - a0 * ts / 2, is fixed with the start and above 2.1 m/s,
+  // so EGO's control-polygon check can never pass, and each re-allocation raises it further.
+  const double ts = problem_.knot_interval, v0 = 1.9, a0 = -2.9, t_brake = (v0 - 0.5) / -a0;
+  std::vector<Eigen::Vector3d> pts;
+  for (double t = 0.0; t <= 3.0 + 1e-9; t += ts) {
+    const double tb = std::min(t, t_brake);
+    pts.emplace_back(v0 * tb + 0.5 * a0 * tb * tb + 0.5 * (t - tb), 0.0, 1.0);
+  }
+  BoundaryDerivatives bd;
+  bd.start_vel = Eigen::Vector3d(v0, 0.0, 0.0);
+  bd.start_acc = Eigen::Vector3d(a0, 0.0, 0.0);
+  bd.end_vel = Eigen::Vector3d(0.5, 0.0, 0.0);
+  const Eigen::MatrixXd q0 = UniformBspline::parameterize_to_bspline(ts, pts, bd);
+  ASSERT_GT((q0.col(1) - q0.col(0)).norm() / ts, 2.0 * 1.05);
+
+  OptimizerParams at_start;
+  at_start.velocity_check = VelocityCheck::CurveAtStart;
+  const OptimizeSummary curve = BsplineOptimizer(at_start).optimize(q0, problem_, Termination::never());
+  EXPECT_TRUE(succeeded(curve)) << to_string(curve.status) << ": " << curve.message;
+  EXPECT_TRUE(curve.feasible);
+  const UniformBspline v = curve.trajectory().derivative();
+  for (double t = 0.0; t <= v.duration(); t += 0.005)
+    EXPECT_LE(v.evaluate(v.start_time() + t).cwiseAbs().maxCoeff(), 2.0 * 1.05 + 1e-4) << "t " << t;
+
+  ASSERT_EQ(OptimizerParams{}.velocity_check, VelocityCheck::ControlPolygon);  // EGO's, the default
+  const OptimizeSummary polygon = BsplineOptimizer().optimize(q0, problem_, Termination::never());
+  EXPECT_EQ(polygon.status, OptimizeStatus::Infeasible);
+  EXPECT_NE(polygon.message.find("above the limits"), std::string::npos) << polygon.message;
+}
+
 TEST_F(BsplineOptimizerTest, KeepsGroundPointsAtGroundHeight) {
   test::add_box(map_, {-0.3, -0.3, 0.0}, {0.3, 0.25, 2.5});
   const double gh = problem_.ground_judge.ground_height;
