@@ -333,7 +333,6 @@ struct Replanner::Impl {
     return r;
   }
 
-
   // The three-stage fallback. Adopts the first usable trajectory. Returns whether one was found.
   bool plan_with_fallback(const State& start, const map::OccupancyQuery& m, double now, ReplanStep* step) {
     step->planned = true;

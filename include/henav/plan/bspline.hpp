@@ -7,9 +7,10 @@
 // Time: the spline is defined on [start_time, start_time + (N - degree) * dt]; evaluate() clamps
 // t to that range. Evaluation (de Boor on fixed-size stack arrays) allocates nothing; a
 // derivative() or parameterisation allocates its result.
-#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "henav/export.hpp"
 
