@@ -33,18 +33,24 @@ Fit fit_path(const SearchResult& r, double ts_max, int min_samples, double groun
 // hug the (collision-free) path more closely in tight places.
 constexpr int kMaxFitDivisions = 6;
 
+// The front-end path's samples at their headings (the any-yaw box where the check has no
+// yaw_half_extents).
 bool path_collision_free(const SearchResult& r, detail::BodyClearance& c, double dt) {
   for (const PathSample& s : r.sample(dt))
-    if (!c.free(s.p)) return false;
+    if (!c.free_at_yaw(s.p, s.yaw)) return false;
   return true;
 }
 
-// Whole-trajectory body check in the configuration space of the body grown by a margin m (any
-// yaw: never less conservative than a yaw-aware check of the grown body), with samples at most
-// 2 m apart along the curve (per knot span, from the convex hull bound on the speed), so the
-// true body is clear everywhere between samples. Returns the first colliding time from the
-// start, or < 0.
-double first_body_collision(const UniformBspline& sp, detail::BodyClearance& c, double spacing, Eigen::Vector3d* where) {
+// Whole-trajectory body check in the configuration space of the body grown by a margin m, at
+// the trajectory's yaw (the any-yaw box first; the box at that yaw where the check has
+// yaw_half_extents), with samples at most 2 m apart along the curve (per knot span, from the
+// convex hull bound on the speed), so the true body is clear everywhere between samples.
+// Returns the first colliding time from the start, or < 0.
+double first_body_collision(const Trajectory& tr, detail::BodyClearance& c, double spacing, Eigen::Vector3d* where) {
+  const UniformBspline& sp = tr.spline();
+  const auto fits = [&](double t, const Eigen::Vector3d& p) {
+    return c.free(p) || c.free_at_yaw(p, tr.sample(tr.start_time() + t).yaw);
+  };
   const Eigen::MatrixXd& q = sp.control_points();
   const double ts = sp.knot_interval();
   const Eigen::Index spans = q.cols() - 3;
@@ -55,14 +61,14 @@ double first_body_collision(const UniformBspline& sp, detail::BodyClearance& c, 
     for (int j = 0; j < n; ++j) {
       const double t = (static_cast<double>(k) + static_cast<double>(j) / n) * ts;
       const Eigen::Vector3d p = sp.evaluate(t);
-      if (!c.free(p)) {
+      if (!fits(t, p)) {
         *where = p;
         return t;
       }
     }
   }
   const Eigen::Vector3d p = sp.evaluate(sp.duration());
-  if (!c.free(p)) {
+  if (!fits(sp.duration(), p)) {
     *where = p;
     return sp.duration();
   }
@@ -92,6 +98,15 @@ struct AgPlanner::Impl {
   explicit Impl(const AgPlannerParams& p) : params(p), front(p.front_end), opt(p.optimizer) {}
   AgPlannerParams params;
   HybridAStar front;
+  std::unique_ptr<HybridAStar> any_yaw_front;  // front_end without heading_aware_body, made on first use
+  HybridAStar& any_yaw() {
+    if (!any_yaw_front) {
+      HybridAStarParams p = params.front_end;
+      p.heading_aware_body = false;
+      any_yaw_front = std::make_unique<HybridAStar>(p);
+    }
+    return *any_yaw_front;
+  }
   BsplineOptimizer opt;
   detail::BodyClearance check;   // final checks (outside the window = blocked? no: as the map)
   detail::BodyClearance cspace;  // the back end's configuration space
@@ -112,7 +127,25 @@ AgPlanner& AgPlanner::operator=(AgPlanner&&) noexcept = default;
 
 const AgPlannerParams& AgPlanner::params() const { return impl_->params; }
 
+// A path that only the body's heading admits (HybridAStarParams::heading_aware_body) can fail
+// the final checks, which are made at the trajectory's own yaw (in the air it lags the
+// heading): then the front end runs again at any yaw, as it did before headings were used.
 PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& termination, double start_time) {
+  PlanResult r = plan_with(impl_->front, problem, termination, start_time);
+  if (r.status != PlanStatus::OptimizerFailed || !impl_->params.front_end.heading_aware_body || termination.expired())
+    return r;
+  PlanResult again = plan_with(impl_->any_yaw(), problem, termination, start_time);
+  if (!has_path(again.status)) return r;
+  again.timings.front_end_ms += r.timings.front_end_ms;
+  again.timings.optimize_ms += r.timings.optimize_ms;
+  again.timings.refine_ms += r.timings.refine_ms;
+  again.timings.total_ms += r.timings.total_ms;
+  again.message += " (front end at any yaw: the heading's path " + r.message + ")";
+  return again;
+}
+
+PlanResult AgPlanner::plan_with(HybridAStar& front, const PlanningProblem& problem, const Termination& termination,
+                                double start_time) {
   const auto t_start = Clock::now();
   PlanResult out;
   auto finish = [&](PlanStatus st, std::string msg) -> PlanResult {
@@ -145,13 +178,14 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
   cc.unknown_is_occupied = false;
   cc.outside_is_blocked = false;
   cc.predictions = P.front_end.predictions;
+  if (P.front_end.heading_aware_body) cc.yaw_half_extents = detail::body_half_extents(problem.body, check_margin);
   impl_->check.reset(m, cc);
   const std::optional<double> yaw0 = problem.start.yaw;
 
   try {
     // 1. Front end.
     const auto t_fe = Clock::now();
-    const SearchResult path = impl_->front.search(problem, termination);
+    const SearchResult path = front.search(problem, termination);
     out.timings.front_end_ms = ms_since(t_fe);
     out.search = path.stats;
     if (!has_path(path.status)) return finish(path.status, "front end: " + path.message);
@@ -182,7 +216,7 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
         return false;
       }
       Eigen::Vector3d where;
-      const double tc = first_body_collision(tr.spline(), impl_->check, check_spacing, &where);
+      const double tc = first_body_collision(tr, impl_->check, check_spacing, &where);
       if (tc >= 0.0) {
         std::ostringstream s;
         s << "collides at t = " << tc << " s, p = " << where.transpose();
@@ -199,7 +233,7 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
       OptimizeProblem op;
       op.map = &m;
       if (P.body_aware_optimizer) {  // the back end sees the body's configuration space
-        detail::BodyClearance& fe = impl_->front.clearance();
+        detail::BodyClearance& fe = front.clearance();
         if (P.optimizer_body_margin < 0.0 && fe.map() == &m) {
           impl_->cspace_map.bind(&fe);  // the front end's C-space: reuse its cached answers
         } else {

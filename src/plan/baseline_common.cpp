@@ -60,6 +60,7 @@ EsdfPlannerParams::EsdfPlannerParams() {
   // TABV's search (Fast-Planner's): unknown is free everywhere, any node on the horizon ring ends it.
   front_end.unknown_near_radius = 0.0;
   front_end.horizon_towards_goal = false;
+  front_end.heading_aware_body = false;  // TABV checks a yaw-free robot
 }
 
 Status EsdfPlannerParams::validate() const {

@@ -75,14 +75,36 @@ void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceCon
 }
 
 bool BodyClearance::range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const {
+  range_with(p, cfg_.reach, lo, hi);
+  return true;
+}
+
+void BodyClearance::range_with(const Eigen::Vector3d& p, const Eigen::Vector3d& reach, Eigen::Vector3i& lo,
+                               Eigen::Vector3i& hi) const {
   for (int a = 0; a < 3; ++a) {
-    lo[a] = floor_to_int((p[a] - cfg_.reach[a]) * inv_res_ - 1e-9);
-    hi[a] = floor_to_int((p[a] + cfg_.reach[a]) * inv_res_ + 1e-9);
+    lo[a] = floor_to_int((p[a] - reach[a]) * inv_res_ - 1e-9);
+    hi[a] = floor_to_int((p[a] + reach[a]) * inv_res_ + 1e-9);
   }
   // The floor is handled by the z >= ground_z rule.
   lo.z() = std::max(lo.z(), floor_cell_);
   hi.z() = std::max(hi.z(), lo.z());
-  return true;
+}
+
+bool BodyClearance::free_at_yaw(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance,
+                                double grow) {
+  if (free(p, outside_is_blocked)) return true;
+  if (!std::isfinite(yaw) || !(cfg_.yaw_half_extents.array() > 0.0).all()) return false;
+  // free(p) failed on the any-yaw box: also for the outside / below-floor / NaN rules, which
+  // do not depend on the yaw; those are re-checked here before the narrower box is asked.
+  if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
+  const Eigen::Vector3i c = cell_of(p);
+  if (outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
+    return false;
+  const Eigen::Vector2d h = cfg_.yaw_half_extents + Eigen::Vector2d::Constant(grow);
+  const Eigen::Vector2d r = yaw_tolerance > 0.0 ? reach_over_yaws(h, yaw, yaw_tolerance) : reach_at_yaw(h, yaw);
+  Eigen::Vector3i lo, hi;
+  range_with(p, Eigen::Vector3d(r.x(), r.y(), cfg_.reach.z()), lo, hi);
+  return compute(lo, hi);
 }
 
 Eigen::Vector3i BodyClearance::cell_of(const Eigen::Vector3d& p) const {

@@ -143,6 +143,10 @@ Status HybridAStarParams::validate() const {
     return fail("unknown_near_radius", "must be finite and >= 0");
   if (map_inflation_cells < 0 || map_inflation_cells > 16) return fail("map_inflation_cells", "must be in [0, 16]");
   if (!(std::isfinite(body_margin) && body_margin >= 0.0)) return fail("body_margin", "must be finite and >= 0");
+  if (!(std::isfinite(ground_heading_margin) && ground_heading_margin >= body_margin))
+    return fail("ground_heading_margin", "must be finite and >= body_margin");
+  if (!(std::isfinite(aerial_heading_tolerance) && aerial_heading_tolerance >= 0.0 && aerial_heading_tolerance <= 1.6))
+    return fail("aerial_heading_tolerance", "must be in [0, 1.6] rad");
   return Status::ok();
 }
 
@@ -319,6 +323,7 @@ struct HybridAStar::Impl {
   double rho_air = 10.0;  // cost rate of flight: w_time + w_energy * fly / drive power
   double lambda = 2.0;  // current heuristic weight (lambda_heu, raised by escalations)
   Eigen::Vector3d body_reach = Eigen::Vector3d::Zero();
+  bool heading_aware = false;  // params.heading_aware_body, for a box body
   double sample_spacing = 0.02;
   SearchStats* stats = nullptr;
   bool pool_full = false;
@@ -359,6 +364,15 @@ struct HybridAStar::Impl {
   }
 
   bool point_free(const Eigen::Vector3d& p) { return clearance.free(p); }
+  // The body at p with this heading (HybridAStarParams::heading_aware_body; NaN: any yaw): on
+  // the ground grown by ground_heading_margin, in the air by body_margin at every yaw within
+  // aerial_heading_tolerance of it.
+  bool point_free(const Eigen::Vector3d& p, double yaw, Mode mode = Mode::Ground) {
+    const bool air = mode == Mode::Aerial;
+    return clearance.free_at_yaw(p, yaw, clearance.config().outside_is_blocked,
+                                 air ? params.aerial_heading_tolerance : 0.0,
+                                 air ? 0.0 : params.ground_heading_margin - params.body_margin);
+  }
 
   // The ground-distance field for this search's goal (HybridAStarParams::ground_distance_heuristic):
   // cells are asked with the search's clearance half a cell narrower and every unknown cell free,
@@ -405,10 +419,20 @@ struct HybridAStar::Impl {
     const double len = length_bound(s);
     const int n = std::max(params.check_num, static_cast<int>(std::ceil(len / sample_spacing)));
     // The end first: most rejected primitives end inside an obstacle.
-    if (!point_free(s.position(s.duration))) return false;
+    if (!sample_free(s, s.duration)) return false;
     for (int k = 1; k < n; ++k)
-      if (!point_free(s.position(s.duration * k / n))) return false;
+      if (!sample_free(s, s.duration * k / n)) return false;
     return true;
+  }
+
+  // The body at local time tl of s: the any-yaw box (one cached lookup), and where that is
+  // blocked, the box of the body at the segment's heading there (only next to obstacles); in
+  // the air over a band of yaws around it, since the trajectory's yaw there turns at a limited
+  // rate towards a point ahead (TrajectoryYawOptions) and the final check is made at that yaw.
+  bool sample_free(const PathSegment& s, double tl) {
+    const Eigen::Vector3d p = s.position(tl);
+    if (point_free(p)) return true;
+    return heading_aware && point_free(p, s.evaluate(tl).yaw, s.mode);
   }
 
   // Heading continuity on the ground: while moving, the velocity heading may change at most
@@ -604,7 +628,7 @@ struct HybridAStar::Impl {
     } else if (!params.lazy_collision_check) {
       if (!prim_free(prim, child_mode, end.p)) return true;
       verified = true;
-    } else if (!point_free(end.p)) {
+    } else if (!point_free(end.p, heading_aware ? end.yaw : kNaN, last.mode)) {
       return true;  // one lookup rejects most colliding primitives
     }
 
@@ -630,12 +654,15 @@ struct HybridAStar::Impl {
     return true;
   }
 
+  static double last_sample_yaw(const Prim& prim) { return prim.seg[prim.count - 1].end().yaw; }
+
   bool prim_free(const Prim& prim, Mode child_mode, const Eigen::Vector3d& end_p) {
     for (int i = 0; i < prim.count; ++i)
       if (!segment_free(prim.seg[i])) return false;
     if (child_mode != Mode::Ground) return true;
     const bool landing = prim.seg[prim.count - 1].mode == Mode::Aerial;
-    return point_free(end_p) && (!landing || touchdown_seen(end_p));
+    return point_free(end_p, heading_aware ? last_sample_yaw(prim) : kNaN, prim.seg[prim.count - 1].mode) &&
+           (!landing || touchdown_seen(end_p));
   }
 
   // A landing within unknown_near_radius of the start needs its touchdown seen: no Unknown cell
@@ -924,6 +951,8 @@ struct HybridAStar::Impl {
       cc.unknown_is_occupied = params.unknown_is_occupied;
       cc.outside_is_blocked = true;
       cc.predictions = params.predictions;
+      if (params.heading_aware_body) cc.yaw_half_extents = detail::body_half_extents(pb.body, params.body_margin);
+      heading_aware = (cc.yaw_half_extents.array() > 0.0).all();
       if (params.unknown_near_radius > 0.0 && !params.unknown_is_occupied) {
         const Eigen::Vector3d r(params.unknown_near_radius, params.unknown_near_radius, 0.0);
         cc.unknown_box.min = pb.start.p - r;
@@ -993,6 +1022,9 @@ struct HybridAStar::Impl {
     start_goal_distance = (goal - st.p).norm();
     goal_beyond_horizon = start_goal_distance > horizon;
 
+    // Any yaw at the start: a start only its heading admits is StartInCollision too, so the
+    // replanner clears the box around the robot for the front end and the back end alike (its
+    // escape; the back end's configuration space has no yaw).
     if (!point_free(st.p))
       return done(PlanStatus::StartInCollision, "the robot body at the start overlaps the inflated map");
     if (b.contains(goal) && !point_free(goal)) {

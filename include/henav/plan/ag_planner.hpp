@@ -96,6 +96,9 @@ class HENAV_API AgPlanner final : public LocalPlanner {
 
  private:
   struct Impl;
+  // One pass of the pipeline with this front end (plan() retries with the any-yaw one).
+  PlanResult plan_with(HybridAStar& front, const PlanningProblem& problem, const Termination& termination,
+                       double start_time);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -159,6 +159,19 @@ struct HybridAStarParams {
   // real inflation; the body check uses it to space its queries (0 = query every cell, slowest).
   int map_inflation_cells = 1;
   double body_margin = 0.02;         // m added to the body's footprint radius and half height (ours)
+  // Where the body at any yaw does not fit, a box body may still fit turned to its heading (the
+  // velocity's, or the ground heading): a 0.4 m robot passes a 0.7 m gap lengthwise, while the
+  // any-yaw box (its 0.57 m diagonal) needs about 0.9 m on the inflated map. (ours;
+  // docs/plan-frontend.md, "Narrow gaps")
+  bool heading_aware_body = true;
+  // m added to the body's half-extents for the check at its heading on the ground (in the air:
+  // body_margin). More than body_margin: the any-yaw box's slack (0.09 m each way at yaw 0) had
+  // absorbed the camera map's misses near the floor; with body_margin there, corridor seed 7
+  // drove into the corner of a 0.37 m wall. (ours)
+  double ground_heading_margin = 0.07;
+  // In the air the trajectory's yaw lags the velocity heading, so there the body is checked over
+  // every yaw within this of the heading (rad; ours).
+  double aerial_heading_tolerance = 0.25;
 
   HENAV_API Status validate() const;
 };

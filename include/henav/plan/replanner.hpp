@@ -129,7 +129,10 @@ struct ReplanStep {
   PlanStatus last_status = PlanStatus::InvalidInput;  // of the last plan() call in this update (or before)
   PlanTimings timings;                    // of that call
   std::string message;
-  std::vector<PlanAttempt> attempts;      // the plan() calls of this update, in order
+  // The plan() calls of this update, in order, one per fallback stage; a stage answered
+  // StartInCollision and planned again with the escape box (ReplannerStats::escapes) lists the
+  // second call only.
+  std::vector<PlanAttempt> attempts;
 };
 
 struct ReplannerStats {

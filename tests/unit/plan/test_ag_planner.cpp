@@ -6,6 +6,8 @@
 #include <limits>
 
 #include "agp_test_util.hpp"
+#include "henav/plan/detail/body_clearance.hpp"
+#include "plan_scene.hpp"
 #include "henav/core/error.hpp"
 #include "henav/plan/ag_planner.hpp"
 
@@ -148,6 +150,59 @@ TEST(AgPlanner, DrivesAroundAShortWallAndFliesOverAFullWidthOne) {
   EXPECT_LT(rs.trajectory.energy(e), rf.trajectory.energy(e));
   EXPECT_EQ(rs.trajectory.energy_breakdown(e).takeoffs, 0);
   EXPECT_EQ(rf.trajectory.energy_breakdown(e).takeoffs, 1);
+}
+
+// Walls up to the ceiling leave a 0.7 m gap (free cells |y| < 0.3): the trajectory drives through
+// it lengthwise and clears the walls at its own yaw along its whole length; checked at any yaw
+// the gap is closed and no trajectory is returned.
+TEST(AgPlanner, DrivesLengthwiseThroughAGapTheAnyYawBoxDoesNotFit) {
+  const sim::World world =
+      test::box_world({{V3(2.9, -3.5, 0.0), V3(3.4, -0.35, 2.6)}, {V3(2.9, 0.35, 0.0), V3(3.4, 3.5, 2.6)}}, kRegion);
+  const auto grid = test::grid_from_world(world, kRegion);
+  const PlanningProblem p = problem_for(*grid, V3(0, 0, 0.1), V3(6, 0, 0.1));
+  AgPlanner planner;
+  const PlanResult r = planner.plan(p);
+  test::TrajReport rep;
+  expect_valid(r, world, p, &rep);
+  EXPECT_EQ(r.status, PlanStatus::Success) << r.message;
+  EXPECT_EQ(r.trajectory.mode_switches(), 0);
+  const Trajectory& tr = r.trajectory;
+  for (double t = tr.start_time(); t <= tr.end_time(); t += 0.01) {
+    const Setpoint s = tr.sample(t);
+    ASSERT_FALSE(body_collides(*grid, p.body, s.p, s.yaw, 1)) << "t = " << t << ", p = " << s.p.transpose();
+  }
+
+  AgPlannerParams any_yaw;
+  any_yaw.front_end.heading_aware_body = false;
+  any_yaw.front_end.allow_flight = false;  // (the walls reach the ceiling; exhausting the air takes seconds)
+  AgPlanner blind(any_yaw);
+  EXPECT_FALSE(has_path(blind.plan(p).status));
+}
+
+// Corridor pairs as BM_AgPlanNew7m builds them (start at the world's start, goal 7 m along the
+// corridor where the body fits, LocalMap from the true world): some heading-admitted flights fail
+// the final check at the trajectory's lagging yaw, and the any-yaw retry plans them.
+TEST(AgPlanner, RetriesAtAnyYawWhenTheHeadingsPathFailsTheFinalCheck) {
+  AgPlanner planner;
+  int retried = 0, planned = 0;
+  for (std::uint64_t seed = 1; seed <= 16; ++seed) {
+    const sim::World w = sim::generate_world(sim::WorldKind::Corridor, seed);
+    const V3 a(w.start().x(), w.start().y(), 0.1);
+    const auto m = test::local_map_from_world(w, a + V3(3.5, 0.0, 0.0));
+    RobotBody big;  // the front end's goal test, any yaw
+    const double r = detail::body_reach(big, HybridAStarParams{}.body_margin).x();
+    big.box_size = V3(2.0 * r + 2e-3, 2.0 * r + 2e-3, 2.0 * (big.half_height() + 0.02) + 2e-3);
+    if (body_collides(*m, big, a, 0.0)) continue;
+    V3 b = a + V3(7.0, 0.0, 0.0);
+    for (int k = 1; k <= 20 && body_collides(*m, big, b, 0.0); ++k) b = a + V3(7.0 + 0.1 * ((k + 1) / 2) * (k % 2 == 1 ? -1.0 : 1.0), 0.0, 0.0);
+    if (body_collides(*m, big, b, 0.0)) continue;
+    const PlanResult res = planner.plan(problem_for(*m, a, b));
+    ++planned;
+    EXPECT_TRUE(has_path(res.status)) << "seed " << seed << ": " << res.message;
+    if (res.message.find("front end at any yaw") != std::string::npos) ++retried;
+  }
+  EXPECT_GE(planned, 6);
+  EXPECT_GE(retried, 1);
 }
 
 TEST(AgPlanner, DrivesAroundAWideWallWhenTheDetourCostsLessThanAnyFlight) {

@@ -9,6 +9,7 @@
 
 #include "henav/plan/detail/body_clearance.hpp"
 #include "henav/plan/hybrid_astar.hpp"
+#include "henav/plan/trajectory.hpp"
 #include "henav/sim/world_gen.hpp"
 #include "agp_test_util.hpp"
 
@@ -135,6 +136,100 @@ TEST(BodyClearance, ReachCoversTheGrownBodyAtEveryYaw) {
   }
   EXPECT_NEAR(r.x(), std::hypot(0.22, 0.22), 1e-12);
   EXPECT_NEAR(r.z(), 0.12, 1e-12);
+}
+
+// The default body grown by the front end's margin, with its extents for free_at_yaw.
+detail::BodyClearanceConfig heading_config() {
+  detail::BodyClearanceConfig c;
+  c.reach = detail::body_reach(RobotBody{}, 0.02);
+  c.ground_z = 0.1;
+  c.yaw_half_extents = detail::body_half_extents(RobotBody{}, 0.02);
+  return c;
+}
+
+// Two full-height walls 0.7 m apart leave the free cells |y| < 0.3: the body (0.44 x 0.44 m
+// grown) fits lengthwise, not at any yaw (its 0.62 m diagonal box).
+TEST(BodyClearance, TheBodyTurnedAlongANarrowGapFitsWhereTheAnyYawBoxDoesNot) {
+  test::GridMap g(Aabb{V3(-2.0, -2.0, 0.0), V3(2.0, 2.0, 2.6)});
+  g.fill_box(V3(-1.0, 0.35, 0.0), V3(1.0, 1.5, 2.6));
+  g.fill_box(V3(-1.0, -1.5, 0.0), V3(1.0, -0.35, 2.6));
+  g.finalize();
+  detail::BodyClearanceConfig c = heading_config();
+  detail::BodyClearance bc;
+  bc.reset(g, c);
+  constexpr double kPi = 3.14159265358979323846;
+  for (const V3& p : {V3(0.0, 0.0, 0.1), V3(0.5, 0.04, 1.2)}) {
+    EXPECT_FALSE(bc.free(p));
+    EXPECT_TRUE(bc.free_at_yaw(p, 0.0));
+    EXPECT_TRUE(bc.free_at_yaw(p, kPi + 0.1));
+    EXPECT_TRUE(bc.free_at_yaw(p, 0.5 * kPi));  // a square body: turned a quarter it is aligned again
+    EXPECT_FALSE(bc.free_at_yaw(p, 0.25 * kPi));
+    EXPECT_FALSE(bc.free_at_yaw(p, std::numeric_limits<double>::quiet_NaN()));
+  }
+  EXPECT_FALSE(bc.free_at_yaw(V3(0.0, 0.0, 0.05), 0.0));  // below the ground height, whatever the yaw
+  c.yaw_half_extents.setZero();  // no extents: the any-yaw answer
+  bc.reset(g, c);
+  EXPECT_FALSE(bc.free_at_yaw(V3(0.0, 0.0, 0.1), 0.0));
+}
+
+// free_at_yaw against the brute-force reference (any-yaw box, else the box at the yaw), and a
+// body it admits does not overlap the inflated map at that yaw (Trajectory's body check).
+TEST(BodyClearance, FreeAtYawMatchesBruteForceAndTheYawAwareBodyCheck) {
+  const std::uint64_t seed = test::test_seed();
+  SCOPED_TRACE("HENAV_TEST_SEED=" + std::to_string(seed));
+  const sim::World w = sim::generate_world(sim::WorldKind::Corridor, seed);
+  const Aabb region{V3(-6.0, -2.0, 0.0), V3(6.0, 2.0, 2.6)};
+  const auto grid = test::grid_from_world(w, region);
+  const RobotBody body;
+  const detail::BodyClearanceConfig c = heading_config();
+  detail::BodyClearance bc;
+  bc.reset(*grid, c);
+  std::mt19937 rng(static_cast<std::uint32_t>(seed));
+  std::uniform_real_distribution<double> ux(-6.0, 6.0), uy(-1.6, 1.6), uz(0.1, 2.2), uyaw(-3.2, 3.2);
+  int only_at_yaw = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const V3 p(ux(rng), uy(rng), i % 2 == 0 ? 0.1 : uz(rng));
+    const double yaw = uyaw(rng);
+    // Every third query over a band of yaws, every third with the box grown.
+    const double tol = i % 3 == 1 ? 0.25 : 0.0, grow = i % 3 == 2 ? 0.05 : 0.0;
+    const Eigen::Vector2d h = c.yaw_half_extents + Eigen::Vector2d::Constant(grow);
+    detail::BodyClearanceConfig at = c;
+    at.reach.head<2>() = tol > 0.0 ? detail::reach_over_yaws(h, yaw, tol) : detail::reach_at_yaw(h, yaw);
+    const bool any = reference_free(*grid, c, p);
+    const bool ref = any || reference_free(*grid, at, p);
+    ASSERT_EQ(bc.free_at_yaw(p, yaw, c.outside_is_blocked, tol, grow), ref) << "p = " << p.transpose() << ", yaw " << yaw;
+    if (tol == 0.0 && grow == 0.0) ASSERT_EQ(bc.free_at_yaw(p, yaw), ref);
+    if (ref) EXPECT_FALSE(body_collides(*grid, body, p, yaw, 1)) << "p = " << p.transpose() << ", yaw " << yaw;
+    only_at_yaw += ref && !any;
+  }
+  EXPECT_GT(only_at_yaw, 50);
+}
+
+// reach_at_yaw / reach_over_yaws against the turned box's corners, sampled densely.
+TEST(BodyClearance, ReachOverYawsIsTheLargestTurnedExtentInTheBand) {
+  const auto sampled = [](const Eigen::Vector2d& h, double yaw, double tol) {
+    Eigen::Vector2d r = Eigen::Vector2d::Zero();
+    for (int k = 0; k <= 4000; ++k) {
+      const double a = yaw - tol + 2.0 * tol * k / 4000.0;
+      for (double sx : {-1.0, 1.0})
+        for (double sy : {-1.0, 1.0}) {
+          const Eigen::Vector2d c(sx * h.x(), sy * h.y());
+          r = r.cwiseMax(Eigen::Vector2d(std::abs(std::cos(a) * c.x() - std::sin(a) * c.y()),
+                                         std::abs(std::sin(a) * c.x() + std::cos(a) * c.y())));
+        }
+    }
+    return r;
+  };
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uyaw(-7.0, 7.0), utol(0.0, 0.8), uh(0.1, 0.5);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d h(uh(rng), uh(rng));
+    const double yaw = uyaw(rng), tol = i % 5 == 0 ? 0.0 : utol(rng);
+    const Eigen::Vector2d want = sampled(h, yaw, tol);
+    const Eigen::Vector2d got = tol > 0.0 ? detail::reach_over_yaws(h, yaw, tol) : detail::reach_at_yaw(h, yaw);
+    EXPECT_NEAR(got.x(), want.x(), 1e-6) << "h " << h.transpose() << " yaw " << yaw << " tol " << tol;
+    EXPECT_NEAR(got.y(), want.y(), 1e-6) << "h " << h.transpose() << " yaw " << yaw << " tol " << tol;
+  }
 }
 
 TEST(BodyClearance, SpaceMapAndResetFollowTheMap) {

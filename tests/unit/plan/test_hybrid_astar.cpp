@@ -101,6 +101,13 @@ TEST(HybridAStar, ParamsValidate) {
   p = {};
   p.max_lambda_heu = 0.5;  // below lambda_heu
   EXPECT_NE(p.validate().message().find("max_lambda_heu"), std::string::npos);
+  p = {};
+  EXPECT_TRUE(p.heading_aware_body);
+  p.aerial_heading_tolerance = -0.1;
+  EXPECT_NE(p.validate().message().find("aerial_heading_tolerance"), std::string::npos);
+  p = {};
+  p.ground_heading_margin = 0.01;  // below body_margin
+  EXPECT_NE(p.validate().message().find("ground_heading_margin"), std::string::npos);
 }
 
 TEST(HybridAStar, QuarticRootsSatisfyTheEquation) {
@@ -308,10 +315,35 @@ TEST(HybridAStar, DrivesAroundAWallItCanPass) {
   EXPECT_NEAR(rep.max_z, kGround, 1e-9);
 }
 
+// Walls up to the ceiling leave a 0.7 m gap: the robot (0.4 m wide, 0.57 m across the diagonal)
+// drives through it lengthwise; a search that checks the body at any yaw finds no way.
+TEST(HybridAStar, DrivesLengthwiseThroughAGapTheAnyYawBoxDoesNotFit) {
+  const Scene sc = make_scene({{V3(2.9, -3.0, 0.0), V3(3.4, -0.35, 2.6)}, {V3(2.9, 0.35, 0.0), V3(3.4, 3.0, 2.6)}},
+                              kRegion);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStar planner;
+  const SearchResult r = planner.search(p);
+  ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
+  test::PathReport rep;
+  expect_valid_path(r, sc.world, p, planner.params(), &rep);
+  EXPECT_DOUBLE_EQ(rep.aerial_time, 0.0);
+
+  HybridAStarParams any_yaw;
+  any_yaw.heading_aware_body = false;
+  any_yaw.allow_flight = false;  // (the walls reach the ceiling; exhausting the air takes seconds)
+  HybridAStar blind(any_yaw);
+  EXPECT_EQ(blind.search(p).status, PlanStatus::GoalUnreachable);
+}
+
 TEST(HybridAStar, FliesOverAFullWidthBarrierAndLands) {
   const Scene sc = make_scene({{V3(2.9, -4.0, 0.0), V3(3.1, 4.0, 1.0)}}, kRegion);
   const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
-  HybridAStar planner;
+  // The figures below are the any-yaw body check's. With heading_aware_body the search flies a
+  // little closer over the barrier and ends with an aerial descent onto the goal (3.6 s of
+  // flight, no landing primitive: the trajectory's height judge makes the end ground).
+  HybridAStarParams any_yaw;
+  any_yaw.heading_aware_body = false;
+  HybridAStar planner(any_yaw);
   const SearchResult r = planner.search(p);
   ASSERT_EQ(r.status, PlanStatus::Success) << r.message;
   test::PathReport rep;
@@ -357,6 +389,7 @@ TEST(HybridAStar, EscalationRestartsAHardSearchGreedier) {
   params.pool_size = 3000;
   params.escalation_expansions = 0;
   params.ground_distance_heuristic = false;  // the escalation alone (the bound changes this search)
+  params.heading_aware_body = false;         // (the node counts above are the any-yaw check's)
   const SearchResult fixed = HybridAStar(params).search(p);
   EXPECT_EQ(fixed.status, PlanStatus::PoolExhausted) << fixed.message;
   EXPECT_EQ(fixed.stats.escalations, 0);
@@ -687,6 +720,7 @@ TEST(HybridAStar, TakeOffsClimbThroughSeenSpaceNearTheStart) {
   };
   HybridAStarParams optimistic_params;
   optimistic_params.unknown_near_radius = 0.0;
+  optimistic_params.heading_aware_body = false;  // (the premise holds for the any-yaw path; the heading-aware one misses the patch here)
   HybridAStar optimistic(optimistic_params);
   const SearchResult ro = optimistic.search(p);
   ASSERT_EQ(ro.status, PlanStatus::Success) << ro.message;
@@ -721,7 +755,7 @@ TEST(HybridAStar, DrivesThroughSeenSpaceNearTheStartWhenAskedTo) {
   const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(3, 0, kGround));
   const double near = HybridAStarParams{}.unknown_near_radius;
   ASSERT_GT(near, 1.3);
-  const double reach = detail::body_reach(RobotBody{}, HybridAStarParams{}.body_margin).x();
+  const Eigen::Vector2d half = detail::body_half_extents(RobotBody{}, HybridAStarParams{}.body_margin);
   // Path samples whose centre cell is unseen.
   auto unseen_samples = [&](const SearchResult& r) {
     int n = 0;
@@ -743,8 +777,9 @@ TEST(HybridAStar, DrivesThroughSeenSpaceNearTheStartWhenAskedTo) {
   EXPECT_EQ(unseen_samples(r), 0);
   for (const PathSample& s : r.sample(0.02)) {
     EXPECT_EQ(s.mode, Mode::Ground);
-    if (s.p.x() > 0.5 - reach && s.p.x() < 1.3 + reach) {
-      EXPECT_GE(std::abs(s.p.y()), 0.6 + reach - 0.1) << "its body box stays out of the block (one cell of rounding)";
+    const Eigen::Vector2d reach = detail::reach_at_yaw(half, s.yaw);  // the body's box at its heading
+    if (s.p.x() > 0.5 - reach.x() && s.p.x() < 1.3 + reach.x()) {
+      EXPECT_GE(std::abs(s.p.y()), 0.6 + reach.y() - 0.1) << "its body box stays out of the block (one cell of rounding)";
     }
   }
   expect_valid_path(r, sc.world, p, params);

@@ -16,6 +16,7 @@
 // each of the 8 (ext_x, ext_y, ext_z) combinations a box of this size can span, stamped with a
 // generation (reset() is O(1)). It grows to the largest map seen and is reused: after warm-up
 // free() allocates nothing. Not thread-safe.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -41,6 +42,9 @@ struct BodyClearanceConfig {
   Aabb unknown_exempt{Eigen::Vector3d::Ones(), Eigen::Vector3d::Zero()};
   bool outside_is_blocked = true; // a centre outside the map's bounds does not fit
   map::Predictions predictions = map::Predictions::Include;
+  // Half-extents of the grown body in its own frame (x forward, y left). Non-zero: free_at_yaw()
+  // can admit a place the any-yaw box blocks, by checking the body's bounding box at that yaw.
+  Eigen::Vector2d yaw_half_extents = Eigen::Vector2d::Zero();
 };
 
 // Half-extents of the box that holds `body` grown by `margin` on every side, at any yaw: the
@@ -54,6 +58,38 @@ inline Eigen::Vector3d body_reach(const RobotBody& body, double margin) {
   return Eigen::Vector3d(r, r, body.half_height() + margin);
 }
 
+// Half-extents of the grown body in its own frame (0 for a cylinder, which no yaw changes), for
+// BodyClearanceConfig::yaw_half_extents.
+inline Eigen::Vector2d body_half_extents(const RobotBody& body, double margin) {
+  if (body.shape != RobotBody::Shape::Box) return Eigen::Vector2d::Zero();
+  return 0.5 * body.box_size.head<2>() + Eigen::Vector2d::Constant(margin);
+}
+
+// Half-extents of the world-axis box that holds a box of half-extents h turned by yaw.
+inline Eigen::Vector2d reach_at_yaw(const Eigen::Vector2d& h, double yaw) {
+  const double c = std::abs(std::cos(yaw)), s = std::abs(std::sin(yaw));
+  return {c * h.x() + s * h.y(), s * h.x() + c * h.y()};
+}
+
+// The same over every yaw within tol of yaw (the largest extent per axis).
+inline Eigen::Vector2d reach_over_yaws(const Eigen::Vector2d& h, double yaw, double tol) {
+  Eigen::Vector2d r = reach_at_yaw(h, yaw - tol).cwiseMax(reach_at_yaw(h, yaw + tol));
+  // Between the ends an extent peaks (at the half diagonal) where a corner points along its
+  // axis: x at +-phi (mod pi), y at +-(pi/2 - phi).
+  constexpr double kPi = 3.14159265358979323846;
+  const double phi = std::atan2(h.y(), h.x());
+  const auto peaks_inside = [&](double a) {
+    for (double a0 : {a, -a}) {
+      const double k = std::ceil((yaw - tol - a0) / kPi);
+      if (a0 + k * kPi <= yaw + tol) return true;
+    }
+    return false;
+  };
+  if (peaks_inside(phi)) r.x() = h.norm();
+  if (peaks_inside(0.5 * kPi - phi)) r.y() = h.norm();
+  return r;
+}
+
 class HENAV_API BodyClearance {
  public:
   // Binds the map and the body for the next queries; O(1) except when the cache must grow.
@@ -65,6 +101,14 @@ class HENAV_API BodyClearance {
   bool free(const Eigen::Vector3d& p, bool outside_is_blocked);
   // The uncached answer (reference for tests and the fallback for unusual ranges).
   bool free_uncached(const Eigen::Vector3d& p) const;
+  // Whether the body turned to `yaw` fits at p: free(p), or, where that any-yaw box is blocked
+  // and yaw_half_extents is set, the same rules on the box that holds the body at this yaw
+  // (uncached: asked only next to obstacles). NaN yaw: free(p).
+  // With yaw_tolerance > 0: the body at every yaw within that of yaw (reach_over_yaws); grow
+  // (m) is added to yaw_half_extents for this call.
+  bool free_at_yaw(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance = 0.0,
+                   double grow = 0.0);
+  bool free_at_yaw(const Eigen::Vector3d& p, double yaw) { return free_at_yaw(p, yaw, cfg_.outside_is_blocked); }
 
   std::size_t evaluations() const { return evaluations_; }  // ranges computed on the map since reset()
   std::size_t lookups() const { return lookups_; }
@@ -78,6 +122,7 @@ class HENAV_API BodyClearance {
 
  private:
   bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
+  void range_with(const Eigen::Vector3d& p, const Eigen::Vector3d& reach, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
   Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const;  // the cell holding p
   bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
   bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
