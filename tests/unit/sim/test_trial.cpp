@@ -171,7 +171,11 @@ TEST(Trial, TheGeofenceKeepsTheRobotInsideTheWorld) {
   spec.custom_world = World(w);
   spec.method = Method::Ag;
   spec.sensing = Sensing::Truth;
-  spec.timeout_s = 30.0;
+  // 60 s: fenced, the robot now flies along the wall for ~25 s before it climbs over (the
+  // heading-admitted plans and their any-yaw retries alternate; docs/plan-frontend.md, "Narrow
+  // gaps"), and reaches the goal at 30.1 s, just past the old 30 s limit. Without the retry it
+  // arrived at 18.7 s, as before.
+  spec.timeout_s = 60.0;
   for (const bool fence : {false, true}) {
     spec.geofence = fence;
     const TrialResult r = run_trial(spec);
