@@ -161,8 +161,8 @@ struct HybridAStarParams {
   double body_margin = 0.02;         // m added to the body's footprint radius and half height (ours)
   // Where the body at any yaw does not fit, a box body may still fit turned to its heading (the
   // velocity's, or the ground heading): a 0.4 m robot passes a 0.7 m gap lengthwise, while the
-  // any-yaw box (its 0.57 m diagonal) needs about 0.9 m on the inflated map. (ours;
-  // docs/plan-frontend.md, "Narrow gaps")
+  // any-yaw box (0.62 m across, the diagonal of the grown body) needs free cells about 0.7 m
+  // wide. (ours; docs/plan-frontend.md, "Narrow gaps")
   bool heading_aware_body = true;
   // m added to the body's half-extents for the check at its heading on the ground (in the air:
   // body_margin). More than body_margin: the any-yaw box's slack (0.09 m each way at yaw 0) had
