@@ -7,8 +7,8 @@
 // Scheme (oneDNN-style): the micro-kernel keeps OB output-channel blocks x PW consecutive
 // output pixels of one output row in registers, walks input-channel blocks x taps x the 16
 // input lanes, and per lane broadcasts one input value per pixel against OB weight vectors.
-// Pixels whose taps all lie inside the input run in full tiles; the few border pixels run
-// one at a time with the tap range clipped. Work items are (batch, output-channel group,
+// Pixels whose taps all lie inside the input run in full tiles (tile_x3 for three x taps);
+// the few border pixels run one at a time with the tap range clipped. Work items are (batch, output-channel group,
 // output row) and are split across threads with a static schedule, so each thread walks
 // neighbouring rows and reuses them from cache; the inner channel loop is never split.
 // Input channels are chunked so a chunk's weights stay in L2.
@@ -147,6 +147,56 @@ void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, 
   store_acc<T, OB, PW>(g, out, last, acc);
 }
 
+// Three x taps at dilation 1 (every 3x3 and 3x3x3 conv of LBSCNet but the dilated ones), one
+// or two output blocks. tile() loads one broadcast per OB FMAs; here the three x-tap weight
+// vectors of an input lane and block stay in registers and each input value of the row is
+// broadcast once and feeds the (up to) three output pixels it touches: 3 * OB FMAs per
+// broadcast. A four-block group runs as two pairs. Interior pixels only; per output the sum
+// runs over lanes, then x taps (tile(): x taps, then lanes). Measured in docs/ssc/ops.md,
+// "Session 17".
+template <class T, int OB, int PW>
+void tile_x3(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, int icb1,
+             bool first, bool last) noexcept {
+  static_assert(T::kVecsPerBlock == 1, "one vector per channel block");
+  using V = typename T::V;
+  V acc[PW][OB];
+  float* out = g.out + n * g.out_ns + ob0 * g.out_cs + (std::int64_t{od} * g.OH + oh) * g.OW * kB +
+               std::int64_t{ow0} * kB;
+  load_acc<T, OB, PW>(g, out, ob0, first, acc);
+  for (int icb = icb0; icb < icb1; ++icb) {
+    const float* in_c = g.in + n * g.in_ns + icb * g.in_cs;
+    const float* w_c = g.w + (std::int64_t{ob0} * g.cbi + icb) * g.kd * g.kh * 3 * kB * kB;
+    for (int kz = 0; kz < g.kd; ++kz) {
+      const int iz = od + kz * g.dd - g.pd;
+      if (iz < 0 || iz >= g.D) continue;
+      for (int ky = 0; ky < g.kh; ++ky) {
+        const int iy = oh + ky * g.dh - g.ph;
+        if (iy < 0 || iy >= g.H) continue;
+        const float* px = in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB + std::int64_t{ow0 - g.pw} * kB;
+        const float* wk = w_c + std::int64_t{(kz * g.kh + ky) * 3} * kB * kB;
+        for (int ci = 0; ci < kB; ++ci) {
+          V w[3][OB];
+          HENAV_CONV_UNROLL
+          for (int kx = 0; kx < 3; ++kx)
+            HENAV_CONV_UNROLL
+            for (int b = 0; b < OB; ++b) w[kx][b] = T::load(wk + b * g.w_ob + kx * kB * kB + ci * kB);
+          HENAV_CONV_UNROLL
+          for (int j = 0; j < PW + 2; ++j) {
+            const V x = T::broadcast(px + j * kB + ci);
+            HENAV_CONV_UNROLL
+            for (int kx = 0; kx < 3; ++kx) {
+              if (j - kx < 0 || j - kx >= PW) continue;
+              HENAV_CONV_UNROLL
+              for (int b = 0; b < OB; ++b) acc[j - kx][b] = T::fma(w[kx][b], x, acc[j - kx][b]);
+            }
+          }
+        }
+      }
+    }
+  }
+  store_acc<T, OB, PW>(g, out, last, acc);
+}
+
 using TileFn = void (*)(const Geometry&, int, int, int, int, int, int, int, int, int, bool,
                         bool) noexcept;
 
@@ -161,6 +211,29 @@ struct Tiles {
   static constexpr int kPw = T::pixels_for(OB);
   static constexpr std::array<TileFn, kPw> kTable =
       make_table<T, OB>(std::make_integer_sequence<int, kPw>{});
+};
+
+using X3Fn = void (*)(const Geometry&, int, int, int, int, int, int, int, bool, bool) noexcept;
+
+template <class T, int OB, int... P>
+constexpr std::array<X3Fn, sizeof...(P)> make_x3_table(std::integer_sequence<int, P...>) {
+  return {&tile_x3<T, OB, P + 1>...};
+}
+
+// tile_x3 by PW-1 up to its full-tile width (x3_pixels: accumulators + 3 * OB weights + one
+// broadcast within 32 registers); empty where a block needs more than one vector.
+template <class T>
+constexpr int x3_pixels(int ob) noexcept { return ob == 1 ? 24 : 11; }
+
+template <class T, int OB>
+struct X3Tiles {
+  static constexpr std::array<X3Fn, x3_pixels<T>(OB)> table() {
+    if constexpr (T::kVecsPerBlock == 1)
+      return make_x3_table<T, OB>(std::make_integer_sequence<int, x3_pixels<T>(OB)>{});
+    else
+      return {};
+  }
+  static constexpr std::array<X3Fn, x3_pixels<T>(OB)> kTable = table();
 };
 
 // ob in [1, T::kMaxOb], pw in [1, max_pixels(ob)].
@@ -269,6 +342,7 @@ void row(const Geometry& g, int n, int od, int oh, int ob0, int ob, int chunk) n
   const int span = (g.kw - 1) * g.dw;
   const int lo = std::min(g.OW, g.pw);
   const int hi = std::max(lo, std::min(g.OW, g.W + g.pw - span));
+  const bool x3 = T::kVecsPerBlock == 1 && g.kw == 3 && g.dw == 1;
   for (int icb0 = 0; icb0 < g.cbi; icb0 += chunk) {
     const int icb1 = std::min(g.cbi, icb0 + chunk);
     const bool first = icb0 == 0, last = icb1 == g.cbi;
@@ -280,9 +354,21 @@ void row(const Geometry& g, int n, int od, int oh, int ob0, int ob, int chunk) n
       tile_fn<T>(ob, 1)(g, n, od, oh, ow, ob0, icb0, icb1, kx0, kx1, first, last);
     };
     for (int ow = 0; ow < lo; ++ow) edge(ow);
-    for (int ow = lo; ow < hi; ow += pw_max) {
-      const int pw = std::min(pw_max, hi - ow);
-      tile_fn<T>(ob, pw)(g, n, od, oh, ow, ob0, icb0, icb1, 0, g.kw, first, last);
+    if (x3) {
+      for (int b0 = 0; b0 < ob; b0 += 2) {
+        const int sob = std::min(2, ob - b0);
+        const int step = x3_pixels<T>(sob);
+        for (int ow = lo; ow < hi; ow += step) {
+          const auto i = static_cast<std::size_t>(std::min(step, hi - ow) - 1);
+          (sob == 1 ? X3Tiles<T, 1>::kTable[i] : X3Tiles<T, 2>::kTable[i])(g, n, od, oh, ow, ob0 + b0, icb0, icb1,
+                                                                            first, last);
+        }
+      }
+    } else {
+      for (int ow = lo; ow < hi; ow += pw_max) {
+        const int pw = std::min(pw_max, hi - ow);
+        tile_fn<T>(ob, pw)(g, n, od, oh, ow, ob0, icb0, icb1, 0, g.kw, first, last);
+      }
     }
     for (int ow = hi; ow < g.OW; ++ow) edge(ow);
   }
