@@ -147,6 +147,8 @@ PlanAttempt describe_plan(int stage, const State& start, const Goal& target, con
   a.target = target;
   a.status = r.status;
   a.message = r.message;
+  a.timings = r.timings;
+  a.expansions = r.search.expansions;
   if (r.trajectory.empty()) return a;
   const double t1 = r.trajectory.end_time();
   a.duration = std::max(0.0, t1 - now);

@@ -392,6 +392,13 @@ std::string to_json(const TrialPlanEvent& e) {
   vec("end", a.end);
   vec("min", a.extent.min);
   vec("max", a.extent.max);
+  num("total_ms", a.timings.total_ms);
+  num("front_end_ms", a.timings.front_end_ms);
+  num("optimize_ms", a.timings.optimize_ms);
+  num("refine_ms", a.timings.refine_ms);
+  num("map_prep_ms", a.timings.map_prep_ms);
+  key("expansions");
+  put_int(out, a.expansions);
   key("message");
   put_string(out, a.message);
   out += '}';

@@ -115,6 +115,8 @@ struct PlanAttempt {
   Eigen::Vector3d end = Eigen::Vector3d::Zero();
   Aabb extent;            // of the positions sampled every 0.05 s
   double fly_time = 0.0;  // s of that duration in Mode::Aerial
+  PlanTimings timings;    // wall clock of the call (PlanResult::timings)
+  std::size_t expansions = 0;  // front-end expansions (PlanResult::search; 0 without a kinodynamic search)
 };
 
 // The PlanAttempt record of a plan() call made at `now` from `start` to `target` (the route

@@ -198,8 +198,12 @@ TEST(BodyClearance, FreeAtYawMatchesBruteForceAndTheYawAwareBodyCheck) {
     const bool any = reference_free(*grid, c, p);
     const bool ref = any || reference_free(*grid, at, p);
     ASSERT_EQ(bc.free_at_yaw(p, yaw, c.outside_is_blocked, tol, grow), ref) << "p = " << p.transpose() << ", yaw " << yaw;
-    if (tol == 0.0 && grow == 0.0) ASSERT_EQ(bc.free_at_yaw(p, yaw), ref);
-    if (ref) EXPECT_FALSE(body_collides(*grid, body, p, yaw, 1)) << "p = " << p.transpose() << ", yaw " << yaw;
+    if (tol == 0.0 && grow == 0.0) {
+      ASSERT_EQ(bc.free_at_yaw(p, yaw), ref);
+    }
+    if (ref) {
+      EXPECT_FALSE(body_collides(*grid, body, p, yaw, 1)) << "p = " << p.transpose() << ", yaw " << yaw;
+    }
     only_at_yaw += ref && !any;
   }
   EXPECT_GT(only_at_yaw, 50);

@@ -527,12 +527,18 @@ TEST(PlanTrace, OneFlatObjectPerPlanCall) {
   a.end = Eigen::Vector3d(-7.75, -0.25, 0.1);
   a.extent = {Eigen::Vector3d(-14, -0.25, 0.1), Eigen::Vector3d(-7.75, 0.5, 1.25)};
   a.message = "fit \"front end\"";
+  a.timings.total_ms = 4.5;
+  a.timings.front_end_ms = 2.25;
+  a.timings.optimize_ms = 1.5;
+  a.timings.refine_ms = 0.25;
+  a.expansions = 321;
   EXPECT_EQ(to_json(e),
             "{\"t\":1.25,\"stage\":2,\"start_x\":-14,\"start_y\":0.5,\"start_z\":0.1,\"start_speed\":5,"
             "\"start_mode\":\"Ground\",\"target_x\":-6.5,\"target_y\":0,\"target_z\":0.1,"
             "\"status\":\"ApproximateSuccess\",\"adopted\":true,\"duration_s\":6,\"fly_time_s\":1.5,"
             "\"end_x\":-7.75,\"end_y\":-0.25,\"end_z\":0.1,\"min_x\":-14,\"min_y\":-0.25,\"min_z\":0.1,"
-            "\"max_x\":-7.75,\"max_y\":0.5,\"max_z\":1.25,\"message\":\"fit \\\"front end\\\"\"}");
+            "\"max_x\":-7.75,\"max_y\":0.5,\"max_z\":1.25,\"total_ms\":4.5,\"front_end_ms\":2.25,"
+            "\"optimize_ms\":1.5,\"refine_ms\":0.25,\"map_prep_ms\":0,\"expansions\":321,\"message\":\"fit \\\"front end\\\"\"}");
   TrialResult r;
   r.world = "corridor";
   r.seed = 75;
