@@ -30,6 +30,7 @@ constexpr double kHorizonMargin = 0.5;  // m, see exit_distance
 // robot flew back and forth.
 constexpr double kHorizonProgress = 0.5;
 constexpr double kCellBias = 1e-6;     // keeps exact cell boundaries (z = ground height) stable
+constexpr std::size_t kPoolGrowth = 4096;  // nodes the pool first grows to
 constexpr double kHeadingSlack = 0.05; // rad, numerical slack of the ground heading check
 
 double wrap_angle(double a) {
@@ -278,7 +279,11 @@ struct HybridAStar::Impl {
   };
 
   explicit Impl(const HybridAStarParams& p) : params(p) {
-    nodes.resize(params.pool_size);
+    // Address space for the whole pool, pages touched only as searches use them: resizing it
+    // up front faulted in 20 MB per front end (~100 ms on this VM, paid again by the any-yaw
+    // front end inside the plan call that first needs it). resize() within the reserved
+    // capacity never moves the nodes, so references into the pool stay valid.
+    nodes.reserve(params.pool_size);
     table.resize(next_pow2(2 * params.pool_size + 16));
     heap.reserve(std::min<std::size_t>(4 * params.pool_size, std::size_t{1} << 22));
     accel_set = linspace_sym(1.0, params.accel_samples);
@@ -500,8 +505,11 @@ struct HybridAStar::Impl {
   // A fresh node in the pool and the table; -1 when the pool is exhausted.
   int allocate(const Key& k) {
     if (used >= nodes.size()) {
-      pool_full = true;
-      return -1;
+      if (nodes.size() >= params.pool_size) {
+        pool_full = true;
+        return -1;
+      }
+      nodes.resize(std::min(params.pool_size, std::max<std::size_t>(kPoolGrowth, 2 * nodes.size())));
     }
     const int idx = static_cast<int>(used++);
     HashSlot& s = table[slot_of(k)];

@@ -25,7 +25,9 @@
 // allocated in the constructor, the body-clearance caches (detail::BodyClearance) and the
 // ground-distance field's arrays at the first search on a map of a new, larger size; search()
 // allocates nothing for them afterwards (the heaps may grow past their reserved size, which is
-// then kept).
+// then kept). The pool's pages are touched only as searches first use them (4096 nodes, then
+// doubling up to pool_size, within the reserved block): a fully touched pool is 20 MB, and
+// faulting it in took ~100 ms per front end on the 2-core VM.
 //
 // Collision checks are lazy by default (lazy_collision_check): a child is checked when popped or
 // when it competes for its voxel, which keeps exactly the nodes an eager check keeps. The returned

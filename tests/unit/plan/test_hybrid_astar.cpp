@@ -653,6 +653,37 @@ TEST(HybridAStar, TinyPoolIsExhausted) {
   EXPECT_TRUE(r.path.empty());
 }
 
+// The pool grows as a search uses it (only its address space is taken up front): a flood that
+// needs more nodes than the first growth step ends the same with a pool just large enough, and
+// with one node fewer stops exactly at the cap; the same planner searches again identically.
+TEST(HybridAStar, ThePoolGrowsToItsCapAndNoFurther) {
+  // A wall across the whole region, up to the ceiling, before the goal: the ground floods.
+  const Aabb region{V3(-6.0, -3.0, 0.0), V3(7.0, 3.0, 2.6)};
+  const Scene sc = make_scene({{V3(4.8, -3.0, 0.0), V3(5.2, 3.0, 2.6)}}, region);
+  const PlanningProblem p = ground_problem(*sc.grid, V3(0, 0, kGround), V3(6, 0, kGround));
+  HybridAStarParams params;
+  params.allow_flight = false;
+  HybridAStar big(params);
+  const SearchResult flood = big.search(p);
+  ASSERT_EQ(flood.status, PlanStatus::GoalUnreachable) << flood.message;
+  const std::size_t used = flood.stats.nodes_allocated;
+  ASSERT_GT(used, 5000u);  // past the pool's first growth step (4096 nodes)
+
+  params.pool_size = used;
+  HybridAStar exact(params);
+  for (int round = 0; round < 2; ++round) {
+    const SearchResult r = exact.search(p);
+    EXPECT_EQ(r.status, PlanStatus::GoalUnreachable) << r.message;
+    EXPECT_EQ(r.stats.nodes_allocated, used);
+    EXPECT_EQ(r.stats.expansions, flood.stats.expansions);
+  }
+  params.pool_size = used - 1;
+  HybridAStar short_pool(params);
+  const SearchResult r = short_pool.search(p);
+  EXPECT_EQ(r.status, PlanStatus::PoolExhausted) << r.message;
+  EXPECT_EQ(r.stats.nodes_allocated, used - 1);
+}
+
 TEST(HybridAStar, ZeroDeadlineTimesOut) {
   const Scene sc = make_scene({}, kRegion);
   HybridAStar planner;
