@@ -26,6 +26,18 @@ int cover(int lo, int hi, int c, int* out) {
 
 int cell_floor(double v, double inv_res) { return floor_to_int(v * inv_res + kCellBias); }
 
+// Cells [lo, hi] the box p +- reach meets, from the floor cell up (the floor is handled by the
+// z >= ground_z rule). Here rather than only in range_with() so that free() inlines it.
+inline void cell_range(const Eigen::Vector3d& p, const Eigen::Vector3d& reach, double inv_res, int floor_cell,
+                       Eigen::Vector3i& lo, Eigen::Vector3i& hi) {
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = floor_to_int((p[a] - reach[a]) * inv_res - 1e-9);
+    hi[a] = floor_to_int((p[a] + reach[a]) * inv_res + 1e-9);
+  }
+  lo.z() = std::max(lo.z(), floor_cell);
+  hi.z() = std::max(hi.z(), lo.z());
+}
+
 }  // namespace
 
 void BodyClearance::reset(const map::OccupancyQuery& map, const BodyClearanceConfig& config) {
@@ -81,34 +93,36 @@ bool BodyClearance::range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::
 
 void BodyClearance::range_with(const Eigen::Vector3d& p, const Eigen::Vector3d& reach, Eigen::Vector3i& lo,
                                Eigen::Vector3i& hi) const {
+  cell_range(p, reach, inv_res_, floor_cell_, lo, hi);
+}
+
+bool BodyClearance::outside(const Eigen::Vector3d& p) const {
+  // The cell holding p, floor(y), outside [cell_lo_, cell_hi_], without converting: floor(y) < n <=> y < n and
+  // floor(y) > n <=> y >= n + 1 for an integer n.
   for (int a = 0; a < 3; ++a) {
-    lo[a] = floor_to_int((p[a] - reach[a]) * inv_res_ - 1e-9);
-    hi[a] = floor_to_int((p[a] + reach[a]) * inv_res_ + 1e-9);
+    const double y = p[a] * inv_res_ + kCellBias;
+    if (y < cell_lo_[a] || y >= cell_hi_[a] + 1.0) return true;
   }
-  // The floor is handled by the z >= ground_z rule.
-  lo.z() = std::max(lo.z(), floor_cell_);
-  hi.z() = std::max(hi.z(), lo.z());
+  return false;
 }
 
 bool BodyClearance::free_at_yaw(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance,
                                 double grow) {
-  if (free(p, outside_is_blocked)) return true;
+  return free(p, outside_is_blocked) || free_turned(p, yaw, outside_is_blocked, yaw_tolerance, grow);
+}
+
+bool BodyClearance::free_turned(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance,
+                                double grow) const {
   if (!std::isfinite(yaw) || !(cfg_.yaw_half_extents.array() > 0.0).all()) return false;
   // free(p) failed on the any-yaw box: also for the outside / below-floor / NaN rules, which
   // do not depend on the yaw; those are re-checked here before the narrower box is asked.
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c = cell_of(p);
-  if (outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
-    return false;
+  if (outside_is_blocked && outside(p)) return false;
   const Eigen::Vector2d h = cfg_.yaw_half_extents + Eigen::Vector2d::Constant(grow);
   const Eigen::Vector2d r = yaw_tolerance > 0.0 ? reach_over_yaws(h, yaw, yaw_tolerance) : reach_at_yaw(h, yaw);
   Eigen::Vector3i lo, hi;
   range_with(p, Eigen::Vector3d(r.x(), r.y(), cfg_.reach.z()), lo, hi);
   return compute(lo, hi);
-}
-
-Eigen::Vector3i BodyClearance::cell_of(const Eigen::Vector3d& p) const {
-  return {cell_floor(p.x(), inv_res_), cell_floor(p.y(), inv_res_), cell_floor(p.z(), inv_res_)};
 }
 
 bool BodyClearance::compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
@@ -195,9 +209,7 @@ void BodyClearance::fill_unknown_mask() {
 
 bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c = cell_of(p);
-  if (cfg_.outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
-    return false;
+  if (cfg_.outside_is_blocked && outside(p)) return false;
   Eigen::Vector3i lo, hi;
   range(p, lo, hi);
   return compute(lo, hi);
@@ -206,11 +218,9 @@ bool BodyClearance::free_uncached(const Eigen::Vector3d& p) const {
 bool BodyClearance::free(const Eigen::Vector3d& p, bool outside_is_blocked) {
   ++lookups_;
   if (map_ == nullptr || !p.allFinite() || p.z() < cfg_.ground_z - 1e-6) return false;
-  const Eigen::Vector3i c = cell_of(p);
-  if (outside_is_blocked && ((c.array() < cell_lo_.array()).any() || (c.array() > cell_hi_.array()).any()))
-    return false;
+  if (outside_is_blocked && outside(p)) return false;
   Eigen::Vector3i lo, hi;
-  range(p, lo, hi);
+  cell_range(p, cfg_.reach, inv_res_, floor_cell_, lo, hi);
   const Eigen::Vector3i rel = lo - base_;
   const Eigen::Vector3i ext = hi - lo - ext0_;
   if (dims_.x() == 0 || (rel.array() < 0).any() || (rel.array() >= dims_.array()).any() ||

@@ -373,8 +373,12 @@ struct HybridAStar::Impl {
   // the ground grown by ground_heading_margin, in the air by body_margin at every yaw within
   // aerial_heading_tolerance of it.
   bool point_free(const Eigen::Vector3d& p, double yaw, Mode mode = Mode::Ground) {
+    return clearance.free(p) || turned_free(p, yaw, mode);
+  }
+  // The second step of point_free(p, yaw, mode), where the any-yaw box is known to be blocked.
+  bool turned_free(const Eigen::Vector3d& p, double yaw, Mode mode) const {
     const bool air = mode == Mode::Aerial;
-    return clearance.free_at_yaw(p, yaw, clearance.config().outside_is_blocked,
+    return clearance.free_turned(p, yaw, clearance.config().outside_is_blocked,
                                  air ? params.aerial_heading_tolerance : 0.0,
                                  air ? 0.0 : params.ground_heading_margin - params.body_margin);
   }
@@ -437,7 +441,7 @@ struct HybridAStar::Impl {
   bool sample_free(const PathSegment& s, double tl) {
     const Eigen::Vector3d p = s.position(tl);
     if (point_free(p)) return true;
-    return heading_aware && point_free(p, s.evaluate(tl).yaw, s.mode);
+    return heading_aware && turned_free(p, s.evaluate(tl).yaw, s.mode);
   }
 
   // Heading continuity on the ground: while moving, the velocity heading may change at most

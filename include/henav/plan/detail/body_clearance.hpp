@@ -109,6 +109,9 @@ class HENAV_API BodyClearance {
   bool free_at_yaw(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance = 0.0,
                    double grow = 0.0);
   bool free_at_yaw(const Eigen::Vector3d& p, double yaw) { return free_at_yaw(p, yaw, cfg_.outside_is_blocked); }
+  // free_at_yaw's second step alone, for a caller that already found free(p) false.
+  bool free_turned(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance = 0.0,
+                   double grow = 0.0) const;
 
   std::size_t evaluations() const { return evaluations_; }  // ranges computed on the map since reset()
   std::size_t lookups() const { return lookups_; }
@@ -123,7 +126,7 @@ class HENAV_API BodyClearance {
  private:
   bool range(const Eigen::Vector3d& p, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
   void range_with(const Eigen::Vector3d& p, const Eigen::Vector3d& reach, Eigen::Vector3i& lo, Eigen::Vector3i& hi) const;
-  Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const;  // the cell holding p
+  bool outside(const Eigen::Vector3d& p) const;  // the cell holding p is outside the map's bounds
   bool compute(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
   bool any_unknown(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;
   bool any_unknown_cell(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const;  // asks the map
