@@ -99,6 +99,28 @@ inline void store_acc(const Geometry& g, float* out, bool last,
       T::store(out + (v / kVpb) * g.out_cs + p * kB + (v % kVpb) * T::kLanes, acc[p][v]);
 }
 
+// Calls f(row, w_row) for every input block in [icb0, icb1) and tap row (kz, ky) of output row
+// (n, od, oh) that lies inside the input: row is that input row's first pixel, w_row the
+// weights of its kw taps for output block ob0 (kB x kB floats per tap; the next output block's
+// are g.w_ob further).
+template <class F>
+inline void for_each_tap_row(const Geometry& g, int n, int od, int oh, int ob0, int icb0, int icb1, F&& f) {
+  const int taps_hw = g.kh * g.kw;
+  for (int icb = icb0; icb < icb1; ++icb) {
+    const float* in_c = g.in + n * g.in_ns + icb * g.in_cs;
+    const float* w_c = g.w + (std::int64_t{ob0} * g.cbi + icb) * g.kd * taps_hw * kB * kB;
+    for (int kz = 0; kz < g.kd; ++kz) {
+      const int iz = od + kz * g.dd - g.pd;
+      if (iz < 0 || iz >= g.D) continue;
+      for (int ky = 0; ky < g.kh; ++ky) {
+        const int iy = oh + ky * g.dh - g.ph;
+        if (iy < 0 || iy >= g.H) continue;
+        f(in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB, w_c + std::int64_t{(kz * g.kh + ky) * g.kw} * kB * kB);
+      }
+    }
+  }
+}
+
 // One tile: output row (n, od, oh), pixels [ow0, ow0 + PW), output blocks [ob0, ob0 + OB),
 // input blocks [icb0, icb1), taps kx in [kx0, kx1). first: start from bias, else accumulate
 // onto the stored partial sums; last: apply the activation.
@@ -112,38 +134,24 @@ void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, 
   float* out = g.out + n * g.out_ns + ob0 * g.out_cs + (std::int64_t{od} * g.OH + oh) * g.OW * kB +
                std::int64_t{ow0} * kB;
   load_acc<T, OB, PW>(g, out, ob0, first, acc);
-  const int taps_hw = g.kh * g.kw;
-  for (int icb = icb0; icb < icb1; ++icb) {
-    const float* in_c = g.in + n * g.in_ns + icb * g.in_cs;
-    const float* w_c = g.w + (std::int64_t{ob0} * g.cbi + icb) * g.kd * taps_hw * kB * kB;
-    for (int kz = 0; kz < g.kd; ++kz) {
-      const int iz = od + kz * g.dd - g.pd;
-      if (iz < 0 || iz >= g.D) continue;
-      for (int ky = 0; ky < g.kh; ++ky) {
-        const int iy = oh + ky * g.dh - g.ph;
-        if (iy < 0 || iy >= g.H) continue;
-        const float* row = in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB;
-        const float* w_t = w_c + std::int64_t{(kz * g.kh + ky) * g.kw} * kB * kB;
-        for (int kx = kx0; kx < kx1; ++kx) {
-          const float* px = row + std::int64_t{ow0 + kx * g.dw - g.pw} * kB;
-          const float* wk = w_t + std::int64_t{kx} * kB * kB;
+  for_each_tap_row(g, n, od, oh, ob0, icb0, icb1, [&](const float* row, const float* w_t) {
+    for (int kx = kx0; kx < kx1; ++kx) {
+      const float* px = row + std::int64_t{ow0 + kx * g.dw - g.pw} * kB;
+      const float* wk = w_t + std::int64_t{kx} * kB * kB;
+      HENAV_CONV_UNROLL
+      for (int ci = 0; ci < kB; ++ci) {
+        V wv[kNv];
+        HENAV_CONV_UNROLL
+        for (int v = 0; v < kNv; ++v) wv[v] = T::load(wk + (v / kVpb) * g.w_ob + ci * kB + (v % kVpb) * T::kLanes);
+        HENAV_CONV_UNROLL
+        for (int p = 0; p < PW; ++p) {
+          const V b = T::broadcast(px + p * kB + ci);
           HENAV_CONV_UNROLL
-          for (int ci = 0; ci < kB; ++ci) {
-            V wv[kNv];
-            HENAV_CONV_UNROLL
-            for (int v = 0; v < kNv; ++v)
-              wv[v] = T::load(wk + (v / kVpb) * g.w_ob + ci * kB + (v % kVpb) * T::kLanes);
-            HENAV_CONV_UNROLL
-            for (int p = 0; p < PW; ++p) {
-              const V b = T::broadcast(px + p * kB + ci);
-              HENAV_CONV_UNROLL
-              for (int v = 0; v < kNv; ++v) acc[p][v] = T::fma(wv[v], b, acc[p][v]);
-            }
-          }
+          for (int v = 0; v < kNv; ++v) acc[p][v] = T::fma(wv[v], b, acc[p][v]);
         }
       }
     }
-  }
+  });
   store_acc<T, OB, PW>(g, out, last, acc);
 }
 
@@ -163,37 +171,26 @@ void tile_x3(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb
   float* out = g.out + n * g.out_ns + ob0 * g.out_cs + (std::int64_t{od} * g.OH + oh) * g.OW * kB +
                std::int64_t{ow0} * kB;
   load_acc<T, OB, PW>(g, out, ob0, first, acc);
-  for (int icb = icb0; icb < icb1; ++icb) {
-    const float* in_c = g.in + n * g.in_ns + icb * g.in_cs;
-    const float* w_c = g.w + (std::int64_t{ob0} * g.cbi + icb) * g.kd * g.kh * 3 * kB * kB;
-    for (int kz = 0; kz < g.kd; ++kz) {
-      const int iz = od + kz * g.dd - g.pd;
-      if (iz < 0 || iz >= g.D) continue;
-      for (int ky = 0; ky < g.kh; ++ky) {
-        const int iy = oh + ky * g.dh - g.ph;
-        if (iy < 0 || iy >= g.H) continue;
-        const float* px = in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB + std::int64_t{ow0 - g.pw} * kB;
-        const float* wk = w_c + std::int64_t{(kz * g.kh + ky) * 3} * kB * kB;
-        for (int ci = 0; ci < kB; ++ci) {
-          V w[3][OB];
+  for_each_tap_row(g, n, od, oh, ob0, icb0, icb1, [&](const float* row, const float* wk) {
+    const float* px = row + std::int64_t{ow0 - g.pw} * kB;
+    for (int ci = 0; ci < kB; ++ci) {
+      V w[3][OB];
+      HENAV_CONV_UNROLL
+      for (int kx = 0; kx < 3; ++kx)
+        HENAV_CONV_UNROLL
+        for (int b = 0; b < OB; ++b) w[kx][b] = T::load(wk + b * g.w_ob + kx * kB * kB + ci * kB);
+      HENAV_CONV_UNROLL
+      for (int j = 0; j < PW + 2; ++j) {
+        const V x = T::broadcast(px + j * kB + ci);
+        HENAV_CONV_UNROLL
+        for (int kx = 0; kx < 3; ++kx) {
+          if (j - kx < 0 || j - kx >= PW) continue;
           HENAV_CONV_UNROLL
-          for (int kx = 0; kx < 3; ++kx)
-            HENAV_CONV_UNROLL
-            for (int b = 0; b < OB; ++b) w[kx][b] = T::load(wk + b * g.w_ob + kx * kB * kB + ci * kB);
-          HENAV_CONV_UNROLL
-          for (int j = 0; j < PW + 2; ++j) {
-            const V x = T::broadcast(px + j * kB + ci);
-            HENAV_CONV_UNROLL
-            for (int kx = 0; kx < 3; ++kx) {
-              if (j - kx < 0 || j - kx >= PW) continue;
-              HENAV_CONV_UNROLL
-              for (int b = 0; b < OB; ++b) acc[j - kx][b] = T::fma(w[kx][b], x, acc[j - kx][b]);
-            }
-          }
+          for (int b = 0; b < OB; ++b) acc[j - kx][b] = T::fma(w[kx][b], x, acc[j - kx][b]);
         }
       }
     }
-  }
+  });
   store_acc<T, OB, PW>(g, out, last, acc);
 }
 
