@@ -97,8 +97,8 @@ void BodyClearance::range_with(const Eigen::Vector3d& p, const Eigen::Vector3d& 
 }
 
 bool BodyClearance::outside(const Eigen::Vector3d& p) const {
-  // The cell holding p, floor(y), outside [cell_lo_, cell_hi_], without converting: floor(y) < n <=> y < n and
-  // floor(y) > n <=> y >= n + 1 for an integer n.
+  // The cell holding p, floor(y), outside [cell_lo_, cell_hi_], without converting:
+  // floor(y) < n <=> y < n and floor(y) > n <=> y >= n + 1 for an integer n.
   for (int a = 0; a < 3; ++a) {
     const double y = p[a] * inv_res_ + kCellBias;
     if (y < cell_lo_[a] || y >= cell_hi_[a] + 1.0) return true;
@@ -111,8 +111,8 @@ bool BodyClearance::free_at_yaw(const Eigen::Vector3d& p, double yaw, bool outsi
   return free(p, outside_is_blocked) || free_turned(p, yaw, outside_is_blocked, yaw_tolerance, grow);
 }
 
-bool BodyClearance::free_turned(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked, double yaw_tolerance,
-                                double grow) const {
+bool BodyClearance::free_turned(const Eigen::Vector3d& p, double yaw, bool outside_is_blocked,
+                                double yaw_tolerance, double grow) const {
   if (!std::isfinite(yaw) || !(cfg_.yaw_half_extents.array() > 0.0).all()) return false;
   // free(p) failed on the any-yaw box: also for the outside / below-floor / NaN rules, which
   // do not depend on the yaw; those are re-checked here before the narrower box is asked.

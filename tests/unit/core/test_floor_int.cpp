@@ -17,9 +17,10 @@ int reference(double x) {
 
 TEST(FloorToInt, MatchesTheSaturatingFloor) {
   const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   for (double x : {0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999999, -2.999999, -3.0, 1e-300, -1e-300, 123456.75,
-                   -123456.75, 999999999.5, -999999999.5, 1e9, -1e9, 1e9 + 1, -1e9 - 1, 1e300, -1e300, inf, -inf,
-                   std::numeric_limits<double>::quiet_NaN(), std::nextafter(-1e9, 0.0), std::nextafter(1e9, 0.0)})
+                   -123456.75, 999999999.5, -999999999.5, 1e9, -1e9, 1e9 + 1, -1e9 - 1, 1e300, -1e300, inf,
+                   -inf, nan, std::nextafter(-1e9, 0.0), std::nextafter(1e9, 0.0)})
     EXPECT_EQ(henav::floor_to_int(x), reference(x)) << "x = " << x;
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> cells(-2000.0, 2000.0);

@@ -538,7 +538,8 @@ TEST(PlanTrace, OneFlatObjectPerPlanCall) {
             "\"status\":\"ApproximateSuccess\",\"adopted\":true,\"duration_s\":6,\"fly_time_s\":1.5,"
             "\"end_x\":-7.75,\"end_y\":-0.25,\"end_z\":0.1,\"min_x\":-14,\"min_y\":-0.25,\"min_z\":0.1,"
             "\"max_x\":-7.75,\"max_y\":0.5,\"max_z\":1.25,\"total_ms\":4.5,\"front_end_ms\":2.25,"
-            "\"optimize_ms\":1.5,\"refine_ms\":0.25,\"map_prep_ms\":0,\"expansions\":321,\"message\":\"fit \\\"front end\\\"\"}");
+            "\"optimize_ms\":1.5,\"refine_ms\":0.25,\"map_prep_ms\":0,\"expansions\":321,"
+            "\"message\":\"fit \\\"front end\\\"\"}");
   TrialResult r;
   r.world = "corridor";
   r.seed = 75;

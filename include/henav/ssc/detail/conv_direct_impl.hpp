@@ -8,10 +8,10 @@
 // output pixels of one output row in registers, walks input-channel blocks x taps x the 16
 // input lanes, and per lane broadcasts one input value per pixel against OB weight vectors.
 // Pixels whose taps all lie inside the input run in full tiles (tile_x3 for three x taps);
-// the few border pixels run one at a time with the tap range clipped. Work items are (batch, output-channel group,
-// output row) and are split across threads with a static schedule, so each thread walks
-// neighbouring rows and reuses them from cache; the inner channel loop is never split.
-// Input channels are chunked so a chunk's weights stay in L2.
+// the few border pixels run one at a time with the tap range clipped. Work items are (batch,
+// output-channel group, output row) and are split across threads with a static schedule, so
+// each thread walks neighbouring rows and reuses them from cache; the inner channel loop is
+// never split. Input channels are chunked so a chunk's weights stay in L2.
 #include <algorithm>
 #include <array>
 #include <cstddef>
@@ -115,7 +115,8 @@ inline void for_each_tap_row(const Geometry& g, int n, int od, int oh, int ob0, 
       for (int ky = 0; ky < g.kh; ++ky) {
         const int iy = oh + ky * g.dh - g.ph;
         if (iy < 0 || iy >= g.H) continue;
-        f(in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB, w_c + std::int64_t{(kz * g.kh + ky) * g.kw} * kB * kB);
+        f(in_c + (std::int64_t{iz} * g.H + iy) * g.W * kB,
+          w_c + std::int64_t{(kz * g.kh + ky) * g.kw} * kB * kB);
       }
     }
   }
@@ -142,7 +143,8 @@ void tile(const Geometry& g, int n, int od, int oh, int ow0, int ob0, int icb0, 
       for (int ci = 0; ci < kB; ++ci) {
         V wv[kNv];
         HENAV_CONV_UNROLL
-        for (int v = 0; v < kNv; ++v) wv[v] = T::load(wk + (v / kVpb) * g.w_ob + ci * kB + (v % kVpb) * T::kLanes);
+        for (int v = 0; v < kNv; ++v)
+          wv[v] = T::load(wk + (v / kVpb) * g.w_ob + ci * kB + (v % kVpb) * T::kLanes);
         HENAV_CONV_UNROLL
         for (int p = 0; p < PW; ++p) {
           const V b = T::broadcast(px + p * kB + ci);
@@ -357,8 +359,8 @@ void row(const Geometry& g, int n, int od, int oh, int ob0, int ob, int chunk) n
         const int step = x3_pixels<T>(sob);
         for (int ow = lo; ow < hi; ow += step) {
           const auto i = static_cast<std::size_t>(std::min(step, hi - ow) - 1);
-          (sob == 1 ? X3Tiles<T, 1>::kTable[i] : X3Tiles<T, 2>::kTable[i])(g, n, od, oh, ow, ob0 + b0, icb0, icb1,
-                                                                            first, last);
+          const X3Fn f = sob == 1 ? X3Tiles<T, 1>::kTable[i] : X3Tiles<T, 2>::kTable[i];
+          f(g, n, od, oh, ow, ob0 + b0, icb0, icb1, first, last);
         }
       }
     } else {
