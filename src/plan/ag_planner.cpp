@@ -49,7 +49,7 @@ bool path_collision_free(const SearchResult& r, detail::BodyClearance& c, double
 double first_body_collision(const Trajectory& tr, detail::BodyClearance& c, double spacing, Eigen::Vector3d* where) {
   const UniformBspline& sp = tr.spline();
   const auto fits = [&](double t, const Eigen::Vector3d& p) {
-    return c.free(p) || c.free_at_yaw(p, tr.sample(tr.start_time() + t).yaw);
+    return c.free(p) || c.free_turned(p, tr.sample(tr.start_time() + t).yaw, c.config().outside_is_blocked);
   };
   const Eigen::MatrixXd& q = sp.control_points();
   const double ts = sp.knot_interval();
@@ -135,11 +135,18 @@ PlanResult AgPlanner::plan(const PlanningProblem& problem, const Termination& te
   if (r.status != PlanStatus::OptimizerFailed || !impl_->params.front_end.heading_aware_body || termination.expired())
     return r;
   PlanResult again = plan_with(impl_->any_yaw(), problem, termination, start_time);
-  if (!has_path(again.status)) return r;
-  again.timings.front_end_ms += r.timings.front_end_ms;
-  again.timings.optimize_ms += r.timings.optimize_ms;
-  again.timings.refine_ms += r.timings.refine_ms;
-  again.timings.total_ms += r.timings.total_ms;
+  // Either answer reports the time of both passes.
+  auto add_timings = [](PlanTimings& to, const PlanTimings& from) {
+    to.front_end_ms += from.front_end_ms;
+    to.optimize_ms += from.optimize_ms;
+    to.refine_ms += from.refine_ms;
+    to.total_ms += from.total_ms;
+  };
+  if (!has_path(again.status)) {
+    add_timings(r.timings, again.timings);
+    return r;
+  }
+  add_timings(again.timings, r.timings);
   again.message += " (front end at any yaw: the heading's path " + r.message + ")";
   return again;
 }

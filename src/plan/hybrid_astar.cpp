@@ -372,7 +372,7 @@ struct HybridAStar::Impl {
   // The body at p with this heading (HybridAStarParams::heading_aware_body; NaN: any yaw): on
   // the ground grown by ground_heading_margin, in the air by body_margin at every yaw within
   // aerial_heading_tolerance of it.
-  bool point_free(const Eigen::Vector3d& p, double yaw, Mode mode = Mode::Ground) {
+  bool point_free(const Eigen::Vector3d& p, double yaw, Mode mode) {
     return clearance.free(p) || turned_free(p, yaw, mode);
   }
   // The second step of point_free(p, yaw, mode), where the any-yaw box is known to be blocked.
@@ -640,7 +640,7 @@ struct HybridAStar::Impl {
     } else if (!params.lazy_collision_check) {
       if (!prim_free(prim, child_mode, end.p)) return true;
       verified = true;
-    } else if (!point_free(end.p, heading_aware ? end.yaw : kNaN, last.mode)) {
+    } else if (!point_free(end.p, end.yaw, last.mode)) {
       return true;  // one lookup rejects most colliding primitives
     }
 
@@ -672,9 +672,11 @@ struct HybridAStar::Impl {
     for (int i = 0; i < prim.count; ++i)
       if (!segment_free(prim.seg[i])) return false;
     if (child_mode != Mode::Ground) return true;
-    const bool landing = prim.seg[prim.count - 1].mode == Mode::Aerial;
-    return point_free(end_p, heading_aware ? last_sample_yaw(prim) : kNaN, prim.seg[prim.count - 1].mode) &&
-           (!landing || touchdown_seen(end_p));
+    const Mode end_mode = prim.seg[prim.count - 1].mode;
+    // The end's heading is evaluated only where the any-yaw box is blocked.
+    const bool fits =
+        point_free(end_p) || (heading_aware && turned_free(end_p, last_sample_yaw(prim), end_mode));
+    return fits && (end_mode != Mode::Aerial || touchdown_seen(end_p));
   }
 
   // A landing within unknown_near_radius of the start needs its touchdown seen: no Unknown cell

@@ -221,18 +221,17 @@ constexpr std::array<X3Fn, sizeof...(P)> make_x3_table(std::integer_sequence<int
 
 // tile_x3 by PW-1 up to its full-tile width (x3_pixels: accumulators + 3 * OB weights + one
 // broadcast within 32 registers); empty where a block needs more than one vector.
-template <class T>
 constexpr int x3_pixels(int ob) noexcept { return ob == 1 ? 24 : 11; }
 
 template <class T, int OB>
 struct X3Tiles {
-  static constexpr std::array<X3Fn, x3_pixels<T>(OB)> table() {
+  static constexpr std::array<X3Fn, x3_pixels(OB)> table() {
     if constexpr (T::kVecsPerBlock == 1)
-      return make_x3_table<T, OB>(std::make_integer_sequence<int, x3_pixels<T>(OB)>{});
+      return make_x3_table<T, OB>(std::make_integer_sequence<int, x3_pixels(OB)>{});
     else
       return {};
   }
-  static constexpr std::array<X3Fn, x3_pixels<T>(OB)> kTable = table();
+  static constexpr std::array<X3Fn, x3_pixels(OB)> kTable = table();
 };
 
 // ob in [1, T::kMaxOb], pw in [1, max_pixels(ob)].
@@ -356,7 +355,7 @@ void row(const Geometry& g, int n, int od, int oh, int ob0, int ob, int chunk) n
     if (x3) {
       for (int b0 = 0; b0 < ob; b0 += 2) {
         const int sob = std::min(2, ob - b0);
-        const int step = x3_pixels<T>(sob);
+        const int step = x3_pixels(sob);
         for (int ow = lo; ow < hi; ow += step) {
           const auto i = static_cast<std::size_t>(std::min(step, hi - ow) - 1);
           const X3Fn f = sob == 1 ? X3Tiles<T, 1>::kTable[i] : X3Tiles<T, 2>::kTable[i];
